@@ -1,0 +1,1 @@
+"""symrl_plants: plant dynamics (pure numpy) and the simulator node."""

@@ -1,0 +1,216 @@
+"""Plant dynamics of the paper's benchmarks, in pure numpy (no ROS import).
+
+Each plant is a continuous-time ODE integrated by fixed-step RK4 (the paper's
+integrator) with ``substeps`` equal steps per sampling period Ts, and a
+zero-order hold on the input over the period.
+
+State vectors are in the paper's order:
+  arm    [alpha, alpha_dot]      (eq. 14; alpha = 0 points down, pi up)
+  hopper [y1, v1, y2, v2]        (eqs. 9-11 with x fixed to 0)
+
+Only ``output(state)`` is meant to leave a simulator: the method is
+input-output and a learner must never see the hidden velocities.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# Default RK4 sub-steps per Ts. Measured by test_dynamics.py against a
+# 1000-sub-step reference and reported in the package README:
+#  - arm: with 10 sub-steps (h = 5 ms) the one-step error is ~1e-8 rad on a
+#    smooth trajectory, far below the paper's model RMSE 4.43e-3. With velocity
+#    reversals the sign friction makes the ODE discontinuous; there the error
+#    is dominated by where the reversal falls in a sub-step, so more sub-steps
+#    buy little (10 and 100 drift ~1e-2 rad apart over 200 random-input steps).
+#  - hopper: Ts = 2 ms is already short against the spring period (~0.2 s);
+#    the contact clamp acts per sub-step, so 4 sub-steps put the clamp within
+#    0.5 ms of the true touchdown.
+ARM_SUBSTEPS = 10
+HOPPER_SUBSTEPS = 4
+
+
+def rk4_step(deriv, state: np.ndarray, u: float, h: float) -> np.ndarray:
+    """One classical fourth-order Runge-Kutta step of dx/dt = deriv(x, u)."""
+    k1 = deriv(state, u)
+    k2 = deriv(state + 0.5 * h * k1, u)
+    k3 = deriv(state + 0.5 * h * k2, u)
+    k4 = deriv(state + h * k3, u)
+    return state + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+@dataclass(frozen=True)
+class Plant:
+    """What every plant declares, and the integration loop they share."""
+
+    name: str
+    ts: float
+    state_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    output_index: tuple[int, ...]  # which state entries are measured
+    actions: tuple[float, ...]  # the paper's discrete action set U
+    u_min: float
+    u_max: float
+    default_state: tuple[float, ...]
+    substeps: int
+
+    def __post_init__(self):
+        if self.substeps < 1:
+            raise ValueError(f"{self.name}: substeps must be >= 1, got {self.substeps}")
+
+    @property
+    def action_array(self) -> np.ndarray:
+        return np.asarray(self.actions, dtype=float)
+
+    def saturate(self, u: float) -> float:
+        """The input actually applied: clipped to [u_min, u_max]."""
+        return float(min(max(float(u), self.u_min), self.u_max))
+
+    def check_state(self, state) -> np.ndarray:
+        """A state vector as float array, or ValueError naming what is wrong."""
+        x = np.asarray(state, dtype=float).reshape(-1)
+        if x.size != len(self.state_names):
+            raise ValueError(
+                f"{self.name}: state must have {len(self.state_names)} entries "
+                f"{list(self.state_names)}, got {x.size}"
+            )
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"{self.name}: state must be finite, got {x.tolist()}")
+        return x
+
+    def output(self, state: np.ndarray) -> np.ndarray:
+        return np.asarray(state, dtype=float)[list(self.output_index)]
+
+    def deriv(self, state: np.ndarray, u: float) -> np.ndarray:
+        raise NotImplementedError
+
+    def constrain(self, state: np.ndarray) -> np.ndarray:
+        """Applied after each sub-step (e.g. ground contact); identity by default."""
+        return state
+
+    def step(self, state, u: float) -> np.ndarray:
+        """Advance one sampling period Ts under the saturated input u (ZOH)."""
+        u = self.saturate(u)
+        x = np.asarray(state, dtype=float)
+        h = self.ts / self.substeps
+        for _ in range(self.substeps):
+            x = self.constrain(rk4_step(self.deriv, x, u, h))
+        return x
+
+    def simulate(self, state, inputs) -> np.ndarray:
+        """States x_0..x_N for inputs u_0..u_{N-1}; row k is x_k."""
+        x = self.check_state(state)
+        out = [x]
+        for u in inputs:
+            x = self.step(x, u)
+            out.append(x)
+        return np.array(out)
+
+
+@dataclass(frozen=True)
+class ArmPlant(Plant):
+    """1-DOF robot arm, eq. (14), with the paper's parameters (section III-B)."""
+
+    name: str = "arm"
+    ts: float = 0.05
+    state_names: tuple[str, ...] = ("alpha", "alpha_dot")
+    output_names: tuple[str, ...] = ("alpha",)
+    output_index: tuple[int, ...] = (0,)
+    actions: tuple[float, ...] = tuple(float(v) for v in range(-5, 6))
+    u_min: float = -5.0
+    u_max: float = 5.0
+    default_state: tuple[float, ...] = (0.0, 0.0)
+    substeps: int = ARM_SUBSTEPS
+    J: float = 1.7937e-4  # kg m^2
+    R: float = 9.5  # Ohm
+    g: float = 9.81  # m s^-2
+    m: float = 0.055  # kg
+    l: float = 0.042  # m
+    b: float = 1.94e-5  # N m s rad^-1
+    K: float = 0.0536  # N m A^-1
+    c: float = 8.5e-4  # kg m^2 s^-2 (Coulomb friction)
+
+    def deriv(self, state, u):
+        alpha, omega = state
+        torque = (
+            self.K / self.R * u
+            - self.m * self.g * self.l * np.sin(alpha)
+            - (self.b + self.K**2 / self.R) * omega
+            - self.c * np.sign(omega)
+        )
+        return np.array([omega, torque / self.J])
+
+
+@dataclass(frozen=True)
+class HopperPlant(Plant):
+    """Vertical hopping robot, eqs. (9)-(11) with x fixed to 0 (section III-A).
+
+    The spring force acts on body and foot in opposite directions; the foot
+    alone is damped by b. kappa = kappa_nominal + u.
+    """
+
+    name: str = "hopper"
+    ts: float = 0.002
+    state_names: tuple[str, ...] = ("y1", "v1", "y2", "v2")
+    output_names: tuple[str, ...] = ("y1", "y2")
+    output_index: tuple[int, ...] = (0, 2)
+    actions: tuple[float, ...] = (-200.0, -100.0, 0.0, 100.0, 200.0)
+    u_min: float = -200.0
+    u_max: float = 200.0
+    default_state: tuple[float, ...] = (1.2, 0.0, 0.2, 0.0)
+    substeps: int = HOPPER_SUBSTEPS
+    g: float = 9.81
+    m1: float = 10.0  # body, kg
+    m2: float = 2.0  # foot, kg
+    L0: float = 1.0  # spring rest length, m
+    b: float = 10.0  # foot damping, kg s^-1
+    kappa_nominal: float = 1000.0  # kg s^-2
+
+    def deriv(self, state, u):
+        y1, v1, y2, v2 = state
+        dy = y1 - y2
+        length = abs(dy)
+        kappa = self.kappa_nominal + u
+        # kappa * dy / l * (L0 - l): the spring's push on the body along +y.
+        push = kappa * dy / length * (self.L0 - length) if length > 0.0 else 0.0
+        a1 = -self.g + push / self.m1
+        a2 = -self.g - push / self.m2 - self.b / self.m2 * v2
+        return np.array([v1, a1, v2, a2])
+
+    def constrain(self, state):
+        # Ground contact as in the paper: y2 = v2 = 0 whenever a step gives y2 < 0.
+        if state[2] < 0.0:
+            state = state.copy()
+            state[2] = 0.0
+            state[3] = 0.0
+        return state
+
+
+PLANTS = {"arm": ArmPlant, "hopper": HopperPlant}
+
+
+def make_plant(name: str, **overrides) -> Plant:
+    """A plant by name ('arm' or 'hopper'), with optional parameter overrides."""
+    try:
+        cls = PLANTS[name]
+    except KeyError:
+        raise ValueError(f"unknown plant {name!r}; known: {sorted(PLANTS)}") from None
+    known = {f for f in cls.__dataclass_fields__}
+    bad = sorted(set(overrides) - known)
+    if bad:
+        raise ValueError(f"plant {name!r} has no parameter(s) {bad}")
+    return cls(**overrides)
+
+
+__all__ = [
+    "ARM_SUBSTEPS",
+    "HOPPER_SUBSTEPS",
+    "ArmPlant",
+    "HopperPlant",
+    "PLANTS",
+    "Plant",
+    "make_plant",
+    "rk4_step",
+]
