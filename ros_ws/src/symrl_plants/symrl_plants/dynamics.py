@@ -18,16 +18,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# Default RK4 sub-steps per Ts. Measured by test_dynamics.py against a
-# 1000-sub-step reference and reported in the package README:
-#  - arm: with 10 sub-steps (h = 5 ms) the one-step error is ~1e-8 rad on a
-#    smooth trajectory, far below the paper's model RMSE 4.43e-3. With velocity
-#    reversals the sign friction makes the ODE discontinuous; there the error
-#    is dominated by where the reversal falls in a sub-step, so more sub-steps
-#    buy little (10 and 100 drift ~1e-2 rad apart over 200 random-input steps).
-#  - hopper: Ts = 2 ms is already short against the spring period (~0.2 s);
-#    the contact clamp acts per sub-step, so 4 sub-steps put the clamp within
-#    0.5 ms of the true touchdown.
+# Default RK4 sub-steps per Ts, measured by test/test_dynamics.py against a
+# 1000-sub-step reference (figures from one run on the 2-core dev machine):
+#  - arm, 10 sub-steps (h = 5 ms): on a smooth trajectory (no velocity
+#    reversal) RK4 shows its 4th order (observed 4.6); under random inputs the
+#    sign friction makes the ODE discontinuous at zero velocity, and the
+#    one-step error is rms 1.1e-4, max 5.6e-4 rad, 40x below the paper's best
+#    model RMSE 4.43e-3. Long free runs still drift apart (10 vs 100 sub-steps:
+#    1.1e-2 rad over 200 random steps) because stick-slip amplifies small
+#    differences; more sub-steps do not remove that, they move it.
+#  - hopper, 4 sub-steps (h = 0.5 ms): one-step error max 1.3e-8 m, 180x
+#    below the best y1 RMSE 2.30e-6; the contact clamp acts per sub-step.
 ARM_SUBSTEPS = 10
 HOPPER_SUBSTEPS = 4
 

@@ -1,0 +1,88 @@
+"""Fixtures shared by every test suite of the repository.
+
+ROS isolation: each test that builds a ROS graph gets a ROS_DOMAIN_ID no other
+process on this machine holds (an flock'ed file per domain), with discovery
+kept on localhost, so concurrent test runs never hear each other.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import tempfile
+
+import pytest
+
+DOMAIN_RANGE = range(10, 100)
+_LOCK_DIR = os.path.join(tempfile.gettempdir(), "symrl-ros-domains")
+
+
+def _claim_domain():
+    os.makedirs(_LOCK_DIR, exist_ok=True)
+    for domain in DOMAIN_RANGE:
+        fd = os.open(os.path.join(_LOCK_DIR, f"{domain}.lock"), os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            continue
+        return domain, fd
+    raise RuntimeError(f"no free ROS domain in {DOMAIN_RANGE} (locks in {_LOCK_DIR})")
+
+
+@pytest.fixture
+def ros_domain(monkeypatch):
+    """A ROS_DOMAIN_ID of this test's own, exported for subprocesses too."""
+    domain, fd = _claim_domain()
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    try:
+        yield domain
+    finally:
+        os.close(fd)
+
+
+@pytest.fixture
+def rclpy_context(ros_domain):
+    """An initialised rclpy context on the test's own domain, shut down after."""
+    import rclpy
+    from rclpy.context import Context
+
+    context = Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.fixture
+def spin_until():
+    """spin_until(executor, predicate, timeout_s): spin until predicate() holds.
+
+    Returns True when it held, False on timeout."""
+    import time
+
+    def _spin(executor, predicate, timeout_s=10.0):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            executor.spin_once(timeout_sec=0.01)
+        return predicate()
+
+    return _spin
+
+
+@pytest.fixture
+def installed_exe():
+    """installed_exe(pkg, name): path of a node installed by colcon."""
+    root = os.path.dirname(os.path.abspath(__file__))
+
+    def _exe(pkg, name):
+        path = os.path.join(root, "ros_ws", "install", pkg, "lib", pkg, name)
+        if not os.access(path, os.X_OK):
+            pytest.fail(f"{path} is not installed; run scripts/setup.sh")
+        return path
+
+    return _exe

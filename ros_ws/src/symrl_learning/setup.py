@@ -1,0 +1,25 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "symrl_learning"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="symrl developers",
+    maintainer_email="dev@symrl.example.org",
+    description="SNGP, symbolic value iteration, bag I/O and the learning nodes of symrl.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [],
+    },
+)

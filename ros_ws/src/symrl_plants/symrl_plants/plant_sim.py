@@ -1,0 +1,204 @@
+"""plant_sim: a simulated plant (arm or hopper) on the symrl topics.
+
+Topics (relative to the node's namespace): publishes ``measurement``
+(symrl_msgs/Measurement), subscribes ``command`` (symrl_msgs/Command), offers
+``reset`` (symrl_msgs/srv/Reset); publishes ``/clock`` when ``publish_clock``.
+
+Parameters:
+  plant            arm | hopper
+  mode             realtime | lockstep
+  substeps         RK4 sub-steps per Ts (0: the plant's documented default)
+  initial_state    state vector at start (empty: the plant's default)
+  lockstep_timeout seconds to wait for the Command answering step k before
+                   integrating with the last input (and warning)
+  wait_for_subscribers  lockstep: measurement subscribers to wait for before
+                   step 0, so that a recorder misses nothing
+  publish_clock    publish /clock (sim time), for nodes on use_sim_time
+
+The physics lives in symrl_plants.dynamics; this node only adapts it to ROS.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from symrl_msgs.msg import Command, Measurement
+from symrl_msgs.srv import Reset
+
+from symrl_plants.dynamics import Plant, make_plant
+from symrl_plants.qos import COMMAND_QOS, MEASUREMENT_PUB_QOS
+
+MODES = ("realtime", "lockstep")
+
+
+def time_msg(seconds: float) -> Time:
+    sec = math.floor(seconds)
+    return Time(sec=int(sec), nanosec=int(round((seconds - sec) * 1e9)) % 1_000_000_000)
+
+
+class PlantSim(Node):
+    def __init__(self, **kwargs):
+        super().__init__("plant_sim", **kwargs)
+        plant_name = self.declare_parameter("plant", "arm").value
+        self.mode = self.declare_parameter("mode", "realtime").value
+        substeps = int(self.declare_parameter("substeps", 0).value)
+        initial = list(self.declare_parameter("initial_state", [0.0]).value)
+        self.lockstep_timeout = float(self.declare_parameter("lockstep_timeout", 1.0).value)
+        self.wait_for_subscribers = int(self.declare_parameter("wait_for_subscribers", 1).value)
+        self.publish_clock = bool(self.declare_parameter("publish_clock", False).value)
+
+        if self.mode not in MODES:
+            raise ValueError(f"parameter mode: {self.mode!r} is not one of {MODES}")
+        if self.lockstep_timeout <= 0.0:
+            raise ValueError(f"parameter lockstep_timeout must be > 0, got {self.lockstep_timeout}")
+        overrides = {"substeps": substeps} if substeps > 0 else {}
+        self.plant: Plant = make_plant(plant_name, **overrides)
+        # The parameter default [0.0] stands for "empty" (ROS cannot type an
+        # empty array default); a one-entry vector fits no plant.
+        self.initial_state = (
+            self.plant.check_state(initial)
+            if len(initial) > 1
+            else np.array(self.plant.default_state, dtype=float)
+        )
+
+        self.pub = self.create_publisher(Measurement, "measurement", MEASUREMENT_PUB_QOS)
+        self.sub = self.create_subscription(Command, "command", self.on_command, COMMAND_QOS)
+        self.reset_srv = self.create_service(Reset, "reset", self.on_reset)
+        self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self.publish_clock else None
+
+        self.total_steps = 0  # steps since start, for sim time; never reset
+        self.refused = 0
+        self._begin_episode(self.initial_state)
+
+        if self.mode == "realtime":
+            self.timer = self.create_timer(self.plant.ts, self.on_tick)
+        else:
+            self.started = False
+            self.timeout_timer = self.create_timer(self.lockstep_timeout, self.on_lockstep_timeout)
+            self.timeout_timer.cancel()
+            self.start_timer = self.create_timer(0.01, self.on_lockstep_start_check)
+        self.get_logger().info(
+            f"{self.plant.name} in {self.mode} mode, Ts {self.plant.ts} s, "
+            f"{self.plant.substeps} RK4 sub-steps, outputs {list(self.plant.output_names)}"
+        )
+
+    # --- episode state -------------------------------------------------
+    def _begin_episode(self, state: np.ndarray) -> None:
+        self.state = np.array(state, dtype=float)
+        self.k = 0
+        self.u = 0.0  # ZOH input; no command yet means 0
+        self.u_applied = 0.0
+        self.pending_first = True  # realtime: next tick publishes step 0
+
+    def _advance(self) -> None:
+        self.u_applied = self.plant.saturate(self.u)
+        self.state = self.plant.step(self.state, self.u_applied)
+        self.k += 1
+        self.total_steps += 1
+
+    def _publish(self) -> None:
+        sim_time = self.total_steps * self.plant.ts
+        msg = Measurement()
+        if self.mode == "lockstep":
+            msg.header.stamp = time_msg(sim_time)  # deterministic
+        else:
+            msg.header.stamp = self.get_clock().now().to_msg()
+        msg.step = self.k
+        msg.names = list(self.plant.output_names)
+        msg.y = self.plant.output(self.state).tolist()
+        msg.u_applied = self.u_applied
+        self.pub.publish(msg)
+        if self.clock_pub is not None:
+            self.clock_pub.publish(Clock(clock=time_msg(sim_time)))
+
+    # --- callbacks -------------------------------------------------------
+    def on_command(self, msg: Command) -> None:
+        if math.isfinite(msg.u):
+            self.u = msg.u
+        else:
+            self.refused += 1
+            self.get_logger().warn(
+                f"refused non-finite command u={msg.u} (step {msg.step}); keeping u={self.u}",
+                throttle_duration_sec=1.0,
+            )
+        if self.mode == "lockstep" and self.started and msg.step == self.k:
+            self.timeout_timer.cancel()
+            self._advance()
+            self._publish()
+            self.timeout_timer.reset()
+
+    def on_tick(self) -> None:
+        if self.pending_first:
+            self.pending_first = False
+        else:
+            self._advance()
+        self._publish()
+
+    def on_lockstep_start_check(self) -> None:
+        if self.pub.get_subscription_count() < self.wait_for_subscribers:
+            return
+        self.start_timer.cancel()
+        self.started = True
+        self._publish()
+        self.timeout_timer.reset()
+
+    def on_lockstep_timeout(self) -> None:
+        self.get_logger().warn(
+            f"no command for step {self.k} within {self.lockstep_timeout} s; "
+            f"holding u={self.u}",
+            throttle_duration_sec=5.0,
+        )
+        self._advance()
+        self._publish()
+
+    def on_reset(self, request: Reset.Request, response: Reset.Response):
+        try:
+            state = (
+                self.plant.check_state(request.state)
+                if len(request.state)
+                else np.array(self.plant.default_state, dtype=float)
+            )
+        except ValueError as err:
+            response.success = False
+            response.message = str(err)
+            self.get_logger().warn(f"reset refused: {err}")
+            return response
+        self._begin_episode(state)
+        if self.mode == "lockstep" and self.started:
+            self.timeout_timer.cancel()
+            self._publish()
+            self.timeout_timer.reset()
+        elif self.mode == "realtime":
+            self.pending_first = False
+            self._publish()
+        response.success = True
+        response.message = f"reset to {state.tolist()}"
+        return response
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PlantSim()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as err:
+        # Bad parameters: say which, exit non-zero.
+        print(f"plant_sim: {err}", flush=True)
+        raise SystemExit(2) from None
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
