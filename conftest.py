@@ -13,7 +13,7 @@ import tempfile
 
 import pytest
 
-DOMAIN_RANGE = range(10, 100)
+DOMAIN_RANGE = range(10, 60)
 _LOCK_DIR = os.path.join(tempfile.gettempdir(), "symrl-ros-domains")
 
 
