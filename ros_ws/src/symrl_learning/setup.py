@@ -20,6 +20,8 @@ setup(
     description="SNGP, symbolic value iteration, bag I/O and the learning nodes of symrl.",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": [
+            "excitation = symrl_learning.excitation:main",
+        ],
     },
 )

@@ -1,0 +1,31 @@
+# The paper's arm protocol (section III-B2): 1900 samples in three parts.
+format: symrl.protocol/1
+name: arm_paper
+plant: arm
+ts: 0.05
+seed: 1
+actions: [-5, -4, -3, -2, -1, 0, 1, 2, 3, 4, 5]
+segments:
+  - type: random_every_step   # 600 samples, u changed every step
+    steps: 600
+  - type: random_held         # 600 samples, u held 20 steps
+    steps: 600
+    hold: 20
+  - type: free_runs           # 14 runs of 2.5 s under u = 0 from alpha_0 = i pi/8, at rest
+    duration_s: 2.5
+    u: 0.0
+    initial_states:
+      - [0.392699081698724, 0.0]   # 1 pi/8
+      - [0.785398163397448, 0.0]   # 2 pi/8
+      - [1.178097245096172, 0.0]   # 3 pi/8
+      - [1.570796326794897, 0.0]   # 4 pi/8
+      - [1.963495408493621, 0.0]   # 5 pi/8
+      - [2.356194490192345, 0.0]   # 6 pi/8
+      - [2.748893571891069, 0.0]   # 7 pi/8
+      - [3.534291735288517, 0.0]   # 9 pi/8
+      - [3.926990816987241, 0.0]   # 10 pi/8
+      - [4.319689898685965, 0.0]   # 11 pi/8
+      - [4.71238898038469, 0.0]   # 12 pi/8
+      - [5.105088062083414, 0.0]   # 13 pi/8
+      - [5.497787143782138, 0.0]   # 14 pi/8
+      - [5.890486225480862, 0.0]   # 15 pi/8
