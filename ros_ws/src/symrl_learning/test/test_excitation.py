@@ -1,0 +1,166 @@
+"""Protocol files and the excitation node against a real plant_sim."""
+
+import math
+import textwrap
+
+import numpy as np
+import pytest
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from symrl_msgs.msg import Command, Measurement
+
+from symrl_learning.excitation import Excitation
+from symrl_learning.protocol import ProtocolError, load_protocol, parse_protocol
+from symrl_plants.dynamics import make_plant
+from symrl_plants.heuristics import hopper_heuristic
+from symrl_plants.plant_sim import PlantSim
+
+
+def test_paper_protocols_have_the_papers_sizes(tmp_path):
+    import symrl_learning
+
+    from pathlib import Path
+
+    config = Path(symrl_learning.__file__).resolve().parents[1] / "config"
+    if not config.is_dir():  # installed layout
+        from ament_index_python.packages import get_package_share_directory
+
+        config = Path(get_package_share_directory("symrl_learning")) / "config"
+    arm = load_protocol(config / "protocol_arm.yaml")
+    assert [e.steps for e in arm.episodes] == [600, 600] + [50] * 14
+    starts = [e.reset[0] for e in arm.episodes[2:]]
+    assert starts == pytest.approx([i * math.pi / 8 for i in range(1, 16) if i != 8])
+    held = np.array(arm.episodes[1].inputs)
+    assert np.all(held.reshape(30, 20) == held.reshape(30, 20)[:, :1])  # held 20 steps
+    assert set(arm.episodes[0].inputs) <= set(range(-5, 6))
+    hopper = load_protocol(config / "protocol_hopper.yaml")
+    assert [e.kind for e in hopper.episodes] == ["random_every_step", "random_held", "heuristic"]
+    assert hopper.total_steps == 15000
+    pendulum = load_protocol(config / "protocol_pendulum.yaml")
+    assert pendulum.total_steps == 600 and pendulum.episodes[0].reset is None
+    # The seed decides the inputs.
+    assert load_protocol(config / "protocol_arm.yaml", seed=2).episodes[0].inputs != arm.episodes[0].inputs
+    assert load_protocol(config / "protocol_arm.yaml").episodes[0].inputs == arm.episodes[0].inputs
+
+
+@pytest.mark.parametrize(
+    "doc,message",
+    [
+        ({"format": "nope"}, "field 'format'"),
+        ({"format": "symrl.protocol/1", "name": "x", "plant": "arm", "actions": [0], "segments": []}, "segments"),
+        (
+            {"format": "symrl.protocol/1", "name": "x", "plant": "arm", "actions": [0],
+             "segments": [{"type": "random_held", "steps": 10}]},
+            "segments[0]: missing field 'hold'",
+        ),
+        (
+            {"format": "symrl.protocol/1", "name": "x", "plant": "arm", "actions": [0],
+             "segments": [{"type": "heuristic", "name": "magic", "steps": 3}]},
+            "unknown heuristic 'magic'",
+        ),
+        (
+            {"format": "symrl.protocol/1", "name": "x", "plant": "arm", "actions": [0],
+             "segments": [{"type": "random_every_step", "steps": -3}]},
+            "segments[0].steps: must be a positive integer",
+        ),
+        (
+            {"format": "symrl.protocol/1", "name": "x", "plant": "arm", "actions": [0, "nan"],
+             "segments": [{"type": "random_every_step", "steps": 3}]},
+            "actions",
+        ),
+    ],
+)
+def test_bad_protocols_are_refused_naming_the_field(doc, message):
+    with pytest.raises(ProtocolError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        parse_protocol(doc, "p.yaml")
+
+
+def test_unreadable_protocol_names_the_file(tmp_path):
+    with pytest.raises(ProtocolError, match="missing.yaml"):
+        load_protocol(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("format: [unclosed")
+    with pytest.raises(ProtocolError, match="not valid YAML"):
+        load_protocol(bad)
+
+
+class Listener(Node):
+    def __init__(self, context):
+        super().__init__("listener", context=context)
+        self.meas, self.cmds = [], []
+        self.create_subscription(Measurement, "measurement", self.meas.append, 1000)
+        self.create_subscription(Command, "command", self.cmds.append, 1000)
+
+
+def node_with(cls, context, **params):
+    return cls(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+
+
+def run_graph(context, spin_until, nodes, excitation, timeout):
+    executor = SingleThreadedExecutor(context=context)
+    for n in nodes + [excitation]:
+        executor.add_node(n)
+    done = spin_until(executor, lambda: excitation.exit_code is not None, timeout)
+    for _ in range(20):
+        executor.spin_once(timeout_sec=0.01)
+    executor.shutdown()
+    return done
+
+
+def episodes_of(measurements):
+    """Split a measurement stream at step resets."""
+    out = []
+    for m in measurements:
+        if m.step == 0 or not out:
+            out.append([])
+        out[-1].append(m)
+    return out
+
+
+def test_excitation_drives_lockstep_sim_exactly(rclpy_context, spin_until, tmp_path):
+    proto = tmp_path / "p.yaml"
+    proto.write_text(textwrap.dedent("""
+        format: symrl.protocol/1
+        name: small
+        plant: hopper
+        seed: 5
+        actions: [-200, -100, 0, 100, 200]
+        segments:
+          - {type: random_every_step, steps: 40}
+          - {type: random_held, steps: 30, hold: 7, reset: [1.0, 0.0, 0.0, 0.0]}
+          - {type: heuristic, name: hopper_eq13, steps: 60}
+    """))
+    protocol = load_protocol(proto)
+    sim = node_with(PlantSim, rclpy_context, plant="hopper", mode="lockstep", wait_for_subscribers=2)
+    listener = Listener(rclpy_context)
+    exc = node_with(Excitation, rclpy_context, protocol=str(proto), mode="lockstep")
+    assert run_graph(rclpy_context, spin_until, [sim, listener], exc, 30.0)
+    assert exc.exit_code == 0
+    eps = episodes_of(listener.meas)
+    # The plant's own first step 0 (published when the graph matched), then one per episode.
+    eps = [e for e in eps if len(e) > 1]
+    assert [len(e) for e in eps] == [41, 31, 61]
+    hopper = make_plant("hopper")
+    for ep, spec, x0 in zip(eps, protocol.episodes, [hopper.default_state, [1.0, 0, 0, 0], hopper.default_state]):
+        if spec.inputs is not None:
+            u = np.array(spec.inputs)
+        else:  # replay eq. (13) on the measured outputs
+            y1 = [m.y[0] for m in ep]
+            u = np.array([hopper_heuristic(y1[k], y1[max(k - 1, 0)]) for k in range(spec.steps)])
+        expected = hopper.simulate(x0, u)[:, [0, 2]]
+        np.testing.assert_array_equal(np.array([m.y for m in ep]), expected)
+        np.testing.assert_array_equal([m.u_applied for m in ep[1:]], u)
+    assert {c.source for c in listener.cmds} == {"excitation"}
+    assert all(c.action_index == [-200, -100, 0, 100, 200].index(c.u) for c in listener.cmds)
+
+
+def test_excitation_reports_a_silent_plant(rclpy_context, spin_until, tmp_path):
+    proto = tmp_path / "p.yaml"
+    proto.write_text(
+        "format: symrl.protocol/1\nname: s\nplant: arm\nactions: [0]\n"
+        "segments: [{type: random_every_step, steps: 5}]\n"
+    )
+    exc = node_with(Excitation, rclpy_context, protocol=str(proto), timeout=0.5)
+    assert run_graph(rclpy_context, spin_until, [], exc, 10.0)
+    assert exc.exit_code == 1
