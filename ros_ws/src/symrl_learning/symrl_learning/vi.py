@@ -1,0 +1,97 @@
+"""Symbolic value iteration (section II of the paper). No ROS.
+
+For every sample xi_i of the data set and every action u_j in U, the symbolic
+process model gives y_{k+1} = f(xi_i, u_j) and the next regressor xi'_ij
+(the lags shifted, f and u_j inserted); the reward is rho(xi_i, u_j, f).
+Iteration j then computes the Bellman targets with V_{j-1} frozen,
+
+    T_i = max_j [ rho_ij + gamma V_{j-1}(xi'_ij) ],
+
+and fits V_j to them by symbolic regression, warm-started from the previous
+iteration's population (as the authors' V-iteration solver does). V_0 = 0.
+Every V-function is kept, so selection can simulate each of them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from symrl_learning.narx import NarxLayout
+from symrl_learning.reward import BoundReward
+
+
+@dataclass
+class ZeroValue:
+    """V_0: the value function that is 0 everywhere."""
+
+    def predict(self, X):
+        return np.zeros(len(X))
+
+    def to_dict(self):
+        return {"kind": "zero"}
+
+
+@dataclass
+class Transitions:
+    """Next regressors and rewards of every (sample, action) pair."""
+
+    xi: np.ndarray  # (n, d) the samples
+    xi_next: np.ndarray  # (n * m, d), action-major within each sample
+    rewards: np.ndarray  # (n, m)
+
+    @property
+    def n_actions(self) -> int:
+        return self.rewards.shape[1]
+
+
+def transitions(model, layout: NarxLayout, xi: np.ndarray, actions, reward: BoundReward) -> Transitions:
+    """Apply the model to every sample under every action (computed once)."""
+    xi = np.asarray(xi, dtype=float)
+    actions = np.asarray(actions, dtype=float)
+    n, m = len(xi), len(actions)
+    xi_rep = np.repeat(xi, m, axis=0)
+    u_rep = np.tile(actions, n)
+    y_next = np.asarray(model.predict(np.column_stack([xi_rep, u_rep])), dtype=float).reshape(n * m, -1)
+    if not np.all(np.isfinite(y_next)):
+        bad = int(np.count_nonzero(~np.isfinite(y_next).all(axis=1)))
+        raise FloatingPointError(f"process model gives non-finite predictions for {bad} sample-action pairs")
+    xi_next = layout.next_regressor(xi_rep, y_next, u_rep)
+    return Transitions(xi, xi_next, reward(xi_rep, u_rep, y_next).reshape(n, m))
+
+
+def bellman_targets(tr: Transitions, v_next: np.ndarray, gamma: float) -> np.ndarray:
+    """max_u [rho + gamma V(xi')] per sample, with V's values at xi' given (n*m,)."""
+    q = tr.rewards + gamma * np.asarray(v_next, dtype=float).reshape(tr.rewards.shape)
+    return q.max(axis=1)
+
+
+def value_iteration(
+    tr: Transitions,
+    gamma: float,
+    n_iterations: int,
+    fit_next: Callable[[np.ndarray, np.ndarray, int], object],
+    progress: Callable[[int, float], None] | None = None,
+) -> list:
+    """V_0 .. V_n as fitted value functions (objects with .predict and .to_dict).
+
+    ``fit_next(xi, targets, j)`` returns the fitted V_j; it is called with the
+    same xi each time, so a symbolic regressor can warm-start from its last
+    population. ``progress(j, bellman_rmse)`` reports each iteration.
+    """
+    values = [ZeroValue()]
+    v_at_next = np.zeros(len(tr.xi_next))
+    for j in range(1, n_iterations + 1):
+        targets = bellman_targets(tr, v_at_next, gamma)
+        v = fit_next(tr.xi, targets, j)
+        values.append(v)
+        fitted = np.asarray(v.predict(tr.xi), dtype=float)
+        v_at_next = np.asarray(v.predict(tr.xi_next), dtype=float)
+        if not np.all(np.isfinite(v_at_next)):
+            # A V that blows up off the data would poison every later target.
+            v_at_next = np.where(np.isfinite(v_at_next), v_at_next, np.nanmin(targets))
+        if progress is not None:
+            progress(j, float(np.sqrt(np.mean((fitted - targets) ** 2))))
+    return values

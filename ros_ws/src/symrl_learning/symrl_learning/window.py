@@ -1,0 +1,58 @@
+"""The regressor window a controller keeps from measurements. No ROS.
+
+Shared by the policy node and the pure closed-loop engine, so both act on
+exactly the same regressors. It holds the last samples of one unbroken stretch
+(consecutive steps since a reset); a reset (step 0), a gap or a repeated step
+starts it afresh, and it is full once it has max(ny, nu) consecutive samples,
+the same rows the NARX data set starts from.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from symrl_learning.narx import NarxLayout
+
+
+class RegressorWindow:
+    def __init__(self, layout: NarxLayout):
+        self.layout = layout
+        self.need = max(layout.ny, layout.nu)
+        self.y: deque = deque(maxlen=self.need)
+        self.u_applied: deque = deque(maxlen=self.need)
+        self.last_step: int | None = None
+        self.breaks = 0  # resets and gaps seen
+
+    def clear(self) -> None:
+        self.y.clear()
+        self.u_applied.clear()
+        self.last_step = None
+
+    def push(self, step: int, y, u_applied: float) -> bool:
+        """Add sample ``step``; returns True when it started a new stretch."""
+        fresh = self.last_step is None or step != self.last_step + 1
+        if fresh:
+            if self.last_step is not None:
+                self.breaks += 1
+            self.y.clear()
+            self.u_applied.clear()
+        self.y.append(np.asarray(y, dtype=float))
+        self.u_applied.append(float(u_applied))
+        self.last_step = int(step)
+        return fresh
+
+    @property
+    def full(self) -> bool:
+        return len(self.y) == self.need
+
+    def regressor(self) -> np.ndarray:
+        """xi_k of the newest sample; only valid when full."""
+        if not self.full:
+            raise ValueError(f"window has {len(self.y)} of {self.need} samples")
+        lay = self.layout
+        ys = list(self.y)[::-1]  # newest first: y_k, y_{k-1}, ...
+        us = list(self.u_applied)[::-1]  # u_applied of sample k is u_{k-1}
+        lags_y = [ys[j][i] for i in range(len(lay.outputs)) for j in range(lay.ny)]
+        return np.array(lags_y + us[: lay.nu - 1], dtype=float)
