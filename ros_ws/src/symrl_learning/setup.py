@@ -22,6 +22,7 @@ setup(
     entry_points={
         "console_scripts": [
             "excitation = symrl_learning.excitation:main",
+            "recorder = symrl_learning.recorder:main",
         ],
     },
 )
