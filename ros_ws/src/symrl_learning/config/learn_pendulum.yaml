@@ -1,0 +1,40 @@
+# Learning the real inverted pendulum (section III-C): data from the rig only;
+# 600 samples, 400 train / 200 validation, the arm's SNGP settings.
+format: symrl.learn/1
+name: pendulum
+plant: pendulum
+topic: /measurement
+layout: {outputs: [alpha], ny: 2, nu: 2}   # xi = [alpha_k, alpha_k-1, u_k-1]
+min_rows: 100
+split: {train_fraction: 0.6666666666666666, seed: 0}
+seed: 0
+model:                       # Table I
+  functions: [mul, add, sub, sin, cos, sign]
+  population_size: 500
+  n_epochs: 30
+  epoch_length: 1000         # 30 x 1000 = 30000 generations
+  max_depth: 7
+  n_features: 10
+  n_runs: 30
+value:                       # Table II, section III-B3
+  functions: [mul, add, sub, square, cube, bent_identity]
+  population_size: 500
+  generations_per_iteration: 500
+  max_depth: 7
+  n_features: 10
+  n_runs: 30
+  n_iterations: 200
+  gamma: 0.99
+actions: [-5, -4, -3, -2, -1, 0, 1, 2, 3, 4, 5]
+reward: {type: quadratic_tracking, output: alpha, reference: 0.7853981633974483}   # eq. 15
+selection:                   # 16 initial angles evenly around the circle, at rest
+  initial_outputs: [[0.0], [0.392699081698724], [0.785398163397448], [1.178097245096172], [1.570796326794897], [1.963495408493621], [2.356194490192345], [2.748893571891069], [3.141592653589793], [3.534291735288517], [3.926990816987241], [4.319689898685965], [4.71238898038469], [5.105088062083414], [5.497787143782138], [5.890486225480862]]
+  horizon: 100
+presets:
+  small:                     # demos and tests: a couple of minutes on 2 cores
+    model: {population_size: 200, n_epochs: 4, epoch_length: 500, n_runs: 2}
+    value: {population_size: 200, generations_per_iteration: 100, n_runs: 2, n_iterations: 30}
+  tiny:                      # plumbing only (CI)
+    model: {population_size: 100, n_epochs: 2, epoch_length: 100, n_runs: 2}
+    value: {population_size: 100, generations_per_iteration: 20, n_runs: 2, n_iterations: 4}
+    selection: {horizon: 40}
