@@ -1,0 +1,26 @@
+from setuptools import find_packages, setup
+
+package_name = "symrl_pendulum_driver"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml", "README.md"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="symrl developers",
+    maintainer_email="dev@symrl.example.org",
+    description="Inverted-pendulum rig driver, its device protocol, and a device emulator.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "driver = symrl_pendulum_driver.driver:main",
+            "emulator = symrl_pendulum_driver.emulator:main",
+            "emulator_ctl = symrl_pendulum_driver.side_channel:main",
+        ],
+    },
+)
