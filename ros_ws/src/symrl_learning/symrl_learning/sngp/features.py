@@ -1,0 +1,194 @@
+"""The linear top of an SNGP model: bias + fixed linear terms + up to n_f features.
+
+The model is y ~ bias + sum_j c_j x_j (the identity nodes, always in when
+``linear_terms``) + sum_i w_i h_i over at most n_f head-node outputs h_i,
+weighted least squares. The features are chosen from the head pool by greedy
+forward selection (each step adds the head that most reduces the residual).
+
+Why the fixed terms are projected out first: by Frisch-Waugh-Lovell, least
+squares with the fixed terms forced in equals least squares of the target
+residual on the head outputs' residuals, both taken orthogonal to the fixed
+span. Doing that projection once, exactly (QR), removes the worst
+ill-conditioning of NARX data (y_k and y_{k-1} are nearly collinear) before
+any normal equation is formed. What remains is a small Gram matrix G of the
+projected head outputs, updated row by row when a mutation changes a head:
+a generation costs O(changed heads * pool * n) plus an O(n_f^2 * pool)
+selection, never a fresh least-squares solve on n rows.
+
+Numerical guards: a head whose output is huge, or lies (to 1e-10 relative)
+in the fixed span, or is (to ``tol``) a combination of already selected
+features, is never selected, so no feature enters with an absurd weight.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+FEATURE_MAX_ABS = 1e15  # a head output of larger RMS on the training rows is not a usable feature
+SPAN_TOL = 1e-20  # squared norm ratio below which a column lies in the fixed span
+DEFAULT_TOL = 1e-10  # relative residual variance a candidate must keep to be selected
+DEFAULT_MIN_GAIN = 1e-12  # a feature must remove this share of the target's variance (after the fixed terms)
+
+
+def normalized_weights(n: int, sample_weight) -> np.ndarray:
+    """Weights >= 0 summing to 1 (uniform when None); ValueError if unusable."""
+    if sample_weight is None:
+        return np.full(n, 1.0 / n)
+    w = np.asarray(sample_weight, dtype=float).reshape(-1)
+    if w.shape[0] != n:
+        raise ValueError(f"sample_weight has {w.shape[0]} entries for {n} rows")
+    if not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise ValueError("sample_weight must be finite and >= 0")
+    total = w.sum()
+    if not total > 0:
+        raise ValueError("sample_weight must have a positive sum")
+    return w / total
+
+
+def fixed_basis(X: np.ndarray, w: np.ndarray, linear_terms: bool) -> tuple[np.ndarray, list[int]]:
+    """Orthonormal basis (n x m) of sqrt(w) * [1, X columns], and which X columns it spans.
+
+    Columns that add nothing (constant, or collinear with earlier ones) are left out.
+    """
+    sw = np.sqrt(w)
+    cols = [sw]
+    if linear_terms:
+        cols += [sw * X[:, j] for j in range(X.shape[1])]
+    M = np.column_stack(cols)
+    Q, R = np.linalg.qr(M)
+    norms = np.linalg.norm(M, axis=0)
+    keep = [k for k in range(M.shape[1]) if norms[k] > 0 and abs(R[k, k]) > 1e-9 * norms[k]]
+    if 0 not in keep:  # all weight on... impossible unless w == 0; guard anyway
+        keep = [0] + keep
+    Q, _ = np.linalg.qr(M[:, keep])
+    used = [k - 1 for k in keep if k > 0]
+    return np.ascontiguousarray(Q), used
+
+
+class FeaturePool:
+    """Projected head outputs, their Gram matrix, and greedy feature selection."""
+
+    def __init__(self, X, y, w, n_pool: int, n_features: int, linear_terms: bool, tol: float = DEFAULT_TOL,
+                 min_gain: float = DEFAULT_MIN_GAIN):
+        self.n = X.shape[0]
+        self.w = w
+        self.sw = np.sqrt(w)
+        self.Q, self.linear_used = fixed_basis(X, w, linear_terms)
+        self.QT = np.ascontiguousarray(self.Q.T)
+        self.n_pool = n_pool
+        self.n_features = n_features
+        self.tol = tol
+        self.min_gain = min_gain
+        self.Z = np.zeros((n_pool, self.n))
+        self.G = np.zeros((n_pool, n_pool))
+        self.ok = np.zeros(n_pool, dtype=bool)
+        self.b = np.zeros(n_pool)
+        self._A = np.zeros((max(n_features, 1), n_pool))
+        self._buf = np.empty((n_pool, self.n))
+        self.set_target(y)
+
+    def _project(self, z: np.ndarray) -> np.ndarray:
+        # Twice is enough: one re-orthogonalisation makes the result orthogonal to working precision.
+        z = z - self.Q @ (self.QT @ z)
+        return z - self.Q @ (self.QT @ z)
+
+    def set_target(self, y: np.ndarray):
+        """A new target on the same rows and weights (the Gram matrix stays)."""
+        self.yp = self._project(self.sw * np.asarray(y, dtype=float))
+        self.yy = float(self.yp @ self.yp)
+        self.b = self.Z @ self.yp
+
+    def copy(self) -> "FeaturePool":
+        new = object.__new__(FeaturePool)
+        new.__dict__.update(self.__dict__)
+        new.Z = self.Z.copy()
+        new.G = self.G.copy()
+        new.ok = self.ok.copy()
+        new.b = self.b.copy()
+        new._A = self._A.copy()
+        new._buf = np.empty_like(self._buf)
+        return new
+
+    # --------------------------------------------------------- updating
+
+    def save(self, idx: list[int]):
+        return idx, self.Z[idx], self.G[idx], self.b[idx], self.ok[idx]  # fancy indexing copies
+
+    def restore(self, saved):
+        idx, Z, G, b, ok = saved
+        self.Z[idx] = Z
+        self.G[idx, :] = G
+        self.G[:, idx] = G.T
+        self.b[idx] = b
+        self.ok[idx] = ok
+
+    def update(self, idx: list[int], values: list[np.ndarray]):
+        """Head pool slots ``idx`` now hold ``values`` (outputs on the training rows)."""
+        raw = self._buf[: len(idx)]
+        for r, v in zip(raw, values):
+            np.multiply(v, self.sw, out=r)
+        # One projection suffices here (y was projected twice): what is left in
+        # the fixed span is orthogonal to the projected target.
+        z = raw - (raw @ self.Q) @ self.QT
+        zz = np.einsum("ij,ij->i", z, z)
+        rr = np.einsum("ij,ij->i", raw, raw)
+        ok = (zz > SPAN_TOL * rr) & (rr <= FEATURE_MAX_ABS**2)
+        if not ok.all():
+            z[~ok] = 0.0
+        self.Z[idx] = z
+        self.ok[idx] = ok
+        rows = z @ self.Z.T
+        self.G[idx, :] = rows
+        self.G[:, idx] = rows.T
+        self.b[idx] = z @ self.yp
+
+    def update_all(self, values: list[np.ndarray]):
+        self.update(list(range(self.n_pool)), values)
+
+    # -------------------------------------------------------- selecting
+
+    def select(self) -> tuple[float, list[int]]:
+        """Greedy forward selection: (residual mean square, chosen pool slots in order).
+
+        Each step adds the slot with the largest drop in residual (if that drop
+        is over ``min_gain`` of the target's variance), computed from
+        the Gram matrix by the Cholesky recursion (A = L^-1 G[chosen, :]). A
+        slot whose residual variance falls to ``tol`` of its own variance is a
+        combination of chosen ones and is never picked.
+        """
+        G, A = self.G, self._A
+        diag = np.diagonal(G)
+        den = np.where(self.ok & (diag > 0), diag, np.inf)
+        floor = self.tol * diag
+        proj = self.b.copy()
+        rss = self.yy
+        least = self.min_gain * self.yy
+        chosen: list[int] = []
+        k = 0
+        while k < self.n_features:
+            score = proj * proj
+            score /= den
+            c = int(score.argmax())
+            if not score[c] > least:  # nothing worth a feature (also stops on a perfect fit)
+                break
+            if den[c] <= floor[c]:  # numerically dependent on the chosen ones: out for good
+                den[c] = np.inf
+                continue
+            ld = math.sqrt(den[c])
+            if k:
+                a_new = G[c] - A[:k, c] @ A[:k]
+                a_new /= ld
+            else:
+                a_new = G[c] / ld
+            r_new = proj[c] / ld
+            rss -= r_new * r_new
+            proj -= a_new * r_new
+            den -= a_new * a_new
+            np.maximum(den, floor, out=den)  # keeps den > 0: no 0/0 in the scores
+            den[c] = np.inf
+            A[k] = a_new
+            chosen.append(c)
+            k += 1
+        return max(float(rss), 0.0), chosen

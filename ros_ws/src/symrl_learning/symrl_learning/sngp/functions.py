@@ -1,0 +1,135 @@
+"""The elementary function set of SNGP, by name.
+
+Every function maps finite float64 arrays to finite float64 arrays: outputs
+that could grow are clipped to [-LIMIT, LIMIT]. LIMIT is chosen so that no
+single operation on clipped inputs can overflow (LIMIT**3 = 1e300 < 1.8e308),
+hence no inf, and so no nan (inf - inf, 0 * inf, sin(inf)), can ever appear in
+a node output, whatever the depth. The same implementations serve the
+evolution and the evaluation of extracted expressions, so a model evaluates
+identically wherever it runs.
+
+Names used in expression text (see expression.py): the binary operators are
+printed infix ``+ - *``; the unary functions as calls, e.g. ``sin(x0)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+LIMIT = 1e100
+
+
+def _clip(v: np.ndarray) -> np.ndarray:
+    # In place: v is always a fresh array produced by the caller's operation.
+    np.minimum(v, LIMIT, out=v)
+    np.maximum(v, -LIMIT, out=v)
+    return v
+
+
+def _add(a, b):
+    return _clip(a + b)
+
+
+def _sub(a, b):
+    return _clip(a - b)
+
+
+def _mul(a, b):
+    return _clip(a * b)
+
+
+def _square(a):
+    return _clip(a * a)
+
+
+def _cube(a):
+    return _clip(a * a * a)
+
+
+def _bent_identity(a):
+    # (sqrt(x^2 + 1) - 1) / 2 + x; x^2 stays finite because |x| <= LIMIT.
+    return _clip((np.sqrt(a * a + 1.0) - 1.0) * 0.5 + a)
+
+
+def _sin(a):
+    return np.sin(a)
+
+
+def _cos(a):
+    return np.cos(a)
+
+
+def _sign(a):
+    return np.sign(a)
+
+
+def _sym_bent(x):
+    import sympy
+
+    return (sympy.sqrt(x**2 + 1) - 1) / 2 + x
+
+
+def _sym(name):
+    def build(*args):
+        import sympy
+
+        return getattr(sympy, name)(*args)
+
+    return build
+
+
+@dataclass(frozen=True)
+class Function:
+    """One elementary function: its name in text, arity, and two semantics."""
+
+    name: str
+    arity: int
+    impl: Callable[..., np.ndarray]
+    to_sympy: Callable
+    infix: bool = False  # printed as "(a op b)" instead of "name(a)"
+
+
+FUNCTIONS: dict[str, Function] = {
+    f.name: f
+    for f in (
+        Function("+", 2, _add, lambda a, b: a + b, infix=True),
+        Function("-", 2, _sub, lambda a, b: a - b, infix=True),
+        Function("*", 2, _mul, lambda a, b: a * b, infix=True),
+        Function("square", 1, _square, lambda a: a**2),
+        Function("cube", 1, _cube, lambda a: a**3),
+        Function("bent_identity", 1, _bent_identity, _sym_bent),
+        Function("sin", 1, _sin, _sym("sin")),
+        Function("cos", 1, _cos, _sym("cos")),
+        Function("sign", 1, _sign, _sym("sign")),
+    )
+}
+
+# Aliases accepted in a function-set specification (never written to text).
+ALIASES = {"add": "+", "sub": "-", "mul": "*", "bent": "bent_identity", "bentidentity": "bent_identity"}
+
+ARM_SET = ("*", "+", "-", "sin", "cos", "sign")
+HOPPER_SET = ("*", "+", "-", "square", "cube", "bent_identity")
+
+
+def resolve_function_set(spec) -> tuple[Function, ...]:
+    """Functions from names (a sequence, or one string split on spaces/commas).
+
+    Raises ValueError on an unknown name or an empty set; duplicates collapse.
+    """
+    if isinstance(spec, str):
+        names = spec.replace(",", " ").split()
+    else:
+        names = list(spec)
+    out: list[Function] = []
+    for raw in names:
+        name = ALIASES.get(str(raw).strip().lower(), str(raw).strip())
+        if name not in FUNCTIONS:
+            raise ValueError(f"unknown function {raw!r}; known: {sorted(FUNCTIONS)}")
+        if FUNCTIONS[name] not in out:
+            out.append(FUNCTIONS[name])
+    if not out:
+        raise ValueError("the function set is empty")
+    return tuple(out)

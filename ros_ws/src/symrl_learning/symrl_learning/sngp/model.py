@@ -1,0 +1,152 @@
+"""A fitted SNGP model as data: bias + sum of coefficient * feature expression.
+
+This is what a fit extracts from the population and what serialization
+stores. Prediction always evaluates these expressions with expression.py, so
+a model predicts bit for bit the same before and after a JSON round trip
+(floats are written with repr, which round-trips exactly).
+
+Dictionary form (``to_dict``; the per-output entry of ``symrl.model/1``)::
+
+    {"expression": "<intercept> + <c0> * <f0> + ...",   # informative, checked on load
+     "features":   ["x0", "sin(x0)", "sign((x0 - x1))", ...],
+     "coef":       [c0, c1, ...],
+     "intercept":  b,
+     "complexity": <sum of the feature trees' node counts>,
+     "variables":  ["alpha[k]", "alpha[k-1]", "u[k-1]", "u[k]"]}  # name of x0, x1, ...
+
+Variables appear in expression text as x0..x{n-1} (column i of the model
+input); ``variables`` maps them to readable names.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .expression import ExpressionError, Node, evaluate, parse, size, to_sympy, to_text
+
+
+class ModelDictError(ValueError):
+    """A model dictionary is malformed; ``field`` names the offending entry."""
+
+    def __init__(self, field: str, problem: str):
+        super().__init__(f"{field}: {problem}")
+        self.field = field
+        self.problem = problem
+
+
+def _finite_float(value, field: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ModelDictError(field, f"must be a number, got {type(value).__name__}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise ModelDictError(field, f"must be finite, got {value!r}")
+    return out
+
+
+@dataclass(frozen=True)
+class SymbolicExpression:
+    """intercept + sum(coef[i] * features[i]) over inputs x0..x{n_vars-1}."""
+
+    features: tuple[Node, ...]
+    coef: tuple[float, ...]
+    intercept: float
+    variables: tuple[str, ...]
+
+    @property
+    def n_vars(self) -> int:
+        return len(self.variables)
+
+    @property
+    def feature_texts(self) -> list[str]:
+        return [to_text(f) for f in self.features]
+
+    @property
+    def complexity(self) -> int:
+        return sum(size(f) for f in self.features)
+
+    def text(self) -> str:
+        parts = [repr(float(self.intercept))]
+        parts += [f"{float(c)!r} * {t}" for c, t in zip(self.coef, self.feature_texts)]
+        return " + ".join(parts)
+
+    def feature_matrix(self, X: np.ndarray) -> list[np.ndarray]:
+        memo: dict = {}
+        return [evaluate(f, X, memo) for f in self.features]
+
+    def predict(self, X) -> np.ndarray:
+        X = np.asarray(X, dtype=float)
+        if X.ndim != 2 or X.shape[1] != self.n_vars:
+            raise ValueError(f"X must have shape (n, {self.n_vars}), got {X.shape}")
+        out = np.full(X.shape[0], float(self.intercept))
+        # Elementwise sums in a fixed order, not BLAS: same bits on any machine and layout.
+        for c, v in zip(self.coef, self.feature_matrix(X)):
+            out = out + float(c) * v
+        return out
+
+    def to_sympy(self, symbols=None):
+        import sympy
+
+        if symbols is None:
+            symbols = [sympy.Symbol(_symbol_name(n, i)) for i, n in enumerate(self.variables)]
+        expr = sympy.Float(float(self.intercept))
+        for c, f in zip(self.coef, self.features):
+            expr = expr + sympy.Float(float(c)) * to_sympy(f, symbols)
+        return expr
+
+    def to_dict(self) -> dict:
+        return {
+            "expression": self.text(),
+            "features": self.feature_texts,
+            "coef": [float(c) for c in self.coef],
+            "intercept": float(self.intercept),
+            "complexity": self.complexity,
+            "variables": list(self.variables),
+        }
+
+    @classmethod
+    def from_dict(cls, d) -> "SymbolicExpression":
+        """Parse and check a dictionary of ``to_dict`` form; ModelDictError names the bad field."""
+        if not isinstance(d, dict):
+            raise ModelDictError("<model>", f"must be an object, got {type(d).__name__}")
+        for key in ("features", "coef", "intercept", "variables", "expression", "complexity"):
+            if key not in d:
+                raise ModelDictError(key, "missing")
+        variables = d["variables"]
+        if not isinstance(variables, list) or not variables or not all(isinstance(v, str) for v in variables):
+            raise ModelDictError("variables", "must be a non-empty list of strings")
+        if len(set(variables)) != len(variables):
+            raise ModelDictError("variables", "names must be unique")
+        feats, coef = d["features"], d["coef"]
+        if not isinstance(feats, list):
+            raise ModelDictError("features", "must be a list of expression strings")
+        if not isinstance(coef, list) or len(coef) != len(feats):
+            raise ModelDictError("coef", f"must be a list of {len(feats)} numbers (one per feature)")
+        nodes = []
+        for i, text in enumerate(feats):
+            try:
+                nodes.append(parse(text, n_vars=len(variables)))
+            except ExpressionError as exc:
+                raise ModelDictError(f"features[{i}]", str(exc)) from None
+        coefs = tuple(_finite_float(c, f"coef[{i}]") for i, c in enumerate(coef))
+        intercept = _finite_float(d["intercept"], "intercept")
+        model = cls(tuple(nodes), coefs, intercept, tuple(variables))
+        if not isinstance(d["expression"], str) or d["expression"] != model.text():
+            raise ModelDictError("expression", "does not match features, coef and intercept")
+        if isinstance(d["complexity"], bool) or d["complexity"] != model.complexity:
+            raise ModelDictError("complexity", f"must be {model.complexity} for these features")
+        return model
+
+
+def _symbol_name(name: str, i: int) -> str:
+    """A readable sympy symbol name: alpha[k-1] -> alpha_{k-1}; fallback x<i>."""
+    import re
+
+    m = re.fullmatch(r"([A-Za-z][A-Za-z0-9_]*)\[(k(?:[-+]\d+)?)\]", name)
+    if m:
+        return f"{m.group(1)}_{{{m.group(2)}}}"
+    if re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", name):
+        return name
+    return f"x{i}"

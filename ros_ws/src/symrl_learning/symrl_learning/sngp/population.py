@@ -1,0 +1,438 @@
+"""The SNGP population: a linear array of nodes forming a DAG, with cached outputs.
+
+Layout by index (operands always come from lower indices, so the array is a
+DAG and every node is the root of an expression)::
+
+    [ identity | constants | transformed variables | tail functions | head functions ]
+
+This is the authors' [constants | head | transformed | tail | identity] order
+read from the other end: their operands point towards the identity end, ours
+towards index 0. The head nodes are the pool the model's features are picked
+from (features.py); tail nodes are building blocks only.
+
+Terminals have depth 1, a function node 1 + the depth of its deepest operand;
+every node keeps depth <= max_depth (checked at every mutation).
+
+Node outputs over the training rows are cached. A mutation marks the node
+and its transitive dependents dirty; dirty nodes are evaluated lazily, only
+when a head node needs them, so a change in a part of the array no head uses
+costs nothing. Every change of a generation is journaled so that a rejected
+mutation is undone exactly (structure, depths, cached outputs, dirty flags).
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass
+
+import numpy as np
+
+from .expression import Call, Const, Node, Var
+from .functions import LIMIT, Function
+
+IDENT, CONST, LTV, FUNC = 0, 1, 2, 3
+COEF_LIMIT = 1e40  # bound on constants and transformed-variable coefficients
+
+
+@dataclass(frozen=True)
+class Layout:
+    n_vars: int
+    n_constants: int
+    n_transformed: int
+    n_tail: int
+    n_head: int
+
+    @property
+    def size(self) -> int:
+        return self.n_vars + self.n_constants + self.n_transformed + self.n_tail + self.n_head
+
+    @property
+    def const_start(self) -> int:
+        return self.n_vars
+
+    @property
+    def ltv_start(self) -> int:
+        return self.n_vars + self.n_constants
+
+    @property
+    def func_start(self) -> int:
+        return self.ltv_start + self.n_transformed
+
+    @property
+    def head_start(self) -> int:
+        return self.size - self.n_head
+
+    @classmethod
+    def for_size(cls, population_size, n_vars, n_head, n_constants, n_transformed):
+        n_tail = population_size - n_vars - n_constants - n_transformed - n_head
+        if n_head < 1 or n_tail < 0 or min(n_constants, n_transformed) < 0:
+            raise ValueError(
+                f"population_size {population_size} cannot hold {n_vars} inputs, "
+                f"{n_constants} constants, {n_transformed} transformed variables and {n_head} head nodes"
+            )
+        return cls(n_vars, n_constants, n_transformed, n_tail, n_head)
+
+
+class Population:
+    """Node array, cached outputs on one X, and the journal of the current generation."""
+
+    def __init__(self, layout: Layout, functions: tuple[Function, ...], max_depth: int, X: np.ndarray,
+                 rng: random.Random, const_range=(-5.0, 5.0)):
+        if max_depth < 2:
+            raise ValueError(f"max_depth must be >= 2, got {max_depth}")
+        self.layout = layout
+        self.functions = functions
+        self.arity = [f.arity for f in functions]
+        self.impl = [f.impl for f in functions]
+        self.max_depth = max_depth
+        L = layout.size
+        self.kind = [IDENT] * layout.n_vars + [CONST] * layout.n_constants + [LTV] * layout.n_transformed
+        self.kind += [FUNC] * (L - len(self.kind))
+        self.fn = [0] * L
+        self.a = [0] * L
+        self.b = [0] * L
+        self.cval: list = [None] * L  # constant value, or LTV coefficients [c0, c_1..c_nv]
+        self.depth = [1] * L
+        self.deps: list[list[int]] = [[] for _ in range(L)]
+        self.vals: list[np.ndarray | None] = [None] * L
+        self.dirty = [True] * L
+        self._journal: list | None = None
+        X = np.asarray(X, dtype=float)
+        std = X.std(axis=0) if X.ndim == 2 and X.shape[0] > 1 else np.ones(layout.n_vars)
+        # Input scales, so that transformed-variable coefficients start and move in proportion.
+        self._xscale = [float(s) if np.isfinite(s) and s > 0 else 1.0 for s in np.atleast_1d(std)]
+        self._init_structure(rng, const_range)
+        self.set_data(X)
+
+    # ------------------------------------------------------------ structure
+
+    def _active_ops(self, i):
+        if self.kind[i] != FUNC:
+            return ()
+        return (self.a[i], self.b[i]) if self.arity[self.fn[i]] == 2 else (self.a[i],)
+
+    def _random_operand(self, rng, i, max_op_depth):
+        # Uniform over lower nodes; retry a few times, then fall back to a terminal.
+        for _ in range(16):
+            j = rng.randrange(i)
+            if self.depth[j] <= max_op_depth:
+                return j
+        return rng.randrange(self.layout.func_start)
+
+    def _random_ltv(self, rng):
+        nv = self.layout.n_vars
+        coef = [0.0] * (nv + 1)
+        coef[0] = rng.gauss(0.0, 1.0)
+        for j in rng.sample(range(nv), k=min(nv, rng.choice((1, 2)))):
+            coef[j + 1] = min(max(rng.gauss(0.0, 1.0) / self._xscale[j], -COEF_LIMIT), COEF_LIMIT)
+        return coef
+
+    def _init_structure(self, rng, const_range):
+        lay = self.layout
+        for i in range(lay.const_start, lay.ltv_start):
+            self.cval[i] = rng.uniform(*const_range)
+        for i in range(lay.ltv_start, lay.func_start):
+            self.cval[i] = self._random_ltv(rng)
+        for i in range(lay.func_start, lay.size):
+            f = rng.randrange(len(self.functions))
+            self.fn[i] = f
+            self.a[i] = self._random_operand(rng, i, self.max_depth - 1)
+            self.b[i] = self._random_operand(rng, i, self.max_depth - 1)
+            self.depth[i] = 1 + max(self.depth[j] for j in self._active_ops(i))
+            for j in self._active_ops(i):
+                self.deps[j].append(i)
+
+    def set_data(self, X: np.ndarray):
+        """Adopt new input rows: every cached output becomes dirty (structure kept)."""
+        X = np.asarray(X, dtype=float)
+        if X.ndim != 2 or X.shape[1] != self.layout.n_vars:
+            raise ValueError(f"X must have shape (n, {self.layout.n_vars}), got {X.shape}")
+        self.X = X
+        self.n = X.shape[0]
+        self._cols = [np.clip(np.ascontiguousarray(X[:, j]), -LIMIT, LIMIT) for j in range(X.shape[1])]
+        self.vals = [None] * self.layout.size
+        self.dirty = [True] * self.layout.size
+        for i in range(self.layout.n_vars):
+            self.vals[i] = self._cols[i]
+            self.dirty[i] = False
+
+    # ----------------------------------------------------------- evaluation
+
+    def _compute(self, i) -> np.ndarray:
+        k = self.kind[i]
+        if k == FUNC:
+            f = self.fn[i]
+            if self.arity[f] == 2:
+                return self.impl[f](self.vals[self.a[i]], self.vals[self.b[i]])
+            return self.impl[f](self.vals[self.a[i]])
+        if k == CONST:
+            return np.full(self.n, min(max(self.cval[i], -LIMIT), LIMIT))
+        if k == LTV:
+            c = self.cval[i]
+            out = np.full(self.n, c[0])
+            for j, cj in enumerate(c[1:]):
+                if cj != 0.0:
+                    out += cj * self._cols[j]
+            np.minimum(out, LIMIT, out=out)
+            np.maximum(out, -LIMIT, out=out)
+            return out
+        return self._cols[i]
+
+    def evaluate(self, i):
+        """Make node i clean, evaluating its dirty operands first."""
+        if not self.dirty[i]:
+            return
+        for j in self._active_ops(i):
+            if self.dirty[j]:
+                self.evaluate(j)
+        if self._journal is not None and self._stamp[i] != self._step:
+            self._stamp[i] = self._step
+            self._journal.append((i, self.vals[i], True))
+        self.vals[i] = self._compute(i)
+        self.dirty[i] = False
+
+    def evaluate_all(self):
+        for i in range(self.layout.size):
+            self.evaluate(i)
+
+    def full_outputs(self) -> list[np.ndarray]:
+        """Every node's output recomputed from scratch (for checking the cache)."""
+        out: list = [None] * self.layout.size
+        saved = self.vals
+        self.vals = out
+        try:
+            for i in range(self.layout.size):
+                out[i] = self._compute(i)
+        finally:
+            self.vals = saved
+        return out
+
+    # -------------------------------------------------------------- journal
+
+    def begin(self):
+        """Start a generation: changes from here on can be undone by revert()."""
+        self._journal = []
+        self._struct: list = []
+        self._step = getattr(self, "_step", 0) + 1
+        if not hasattr(self, "_stamp") or len(self._stamp) != self.layout.size:
+            self._stamp = [0] * self.layout.size
+
+    def commit(self):
+        self._journal = None
+        self._struct = []
+
+    def revert(self):
+        for i, old, was_dirty in reversed(self._journal):
+            self.vals[i] = old
+            self.dirty[i] = was_dirty
+        for undo in reversed(self._struct):
+            undo()
+        self._journal = None
+        self._struct = []
+
+    def _mark_dirty(self, i, heads: list):
+        # Invariant: a dirty node's dependents are dirty, so stop at dirty ones.
+        hs = self.layout.head_start
+        stack = [i]
+        while stack:
+            k = stack.pop()
+            if self.dirty[k]:
+                continue
+            self.dirty[k] = True
+            self._stamp[k] = self._step
+            self._journal.append((k, self.vals[k], False))
+            if k >= hs:
+                heads.append(k)
+            stack.extend(self.deps[k])
+
+    # ------------------------------------------------------------ mutation
+
+    def _set_operands(self, i, fn, a, b) -> bool:
+        """Rewire node i; False (and nothing changed) if a depth would exceed the limit."""
+        old = (self.fn[i], self.a[i], self.b[i])
+        old_ops = self._active_ops(i)
+        self.fn[i], self.a[i], self.b[i] = fn, a, b
+        new_ops = self._active_ops(i)
+        changed = self._update_depths(i)
+        if changed is None:
+            self.fn[i], self.a[i], self.b[i] = old
+            return False
+        for j in old_ops:
+            self.deps[j].remove(i)
+        for j in new_ops:
+            self.deps[j].append(i)
+
+        def undo():
+            for j in new_ops:
+                self.deps[j].remove(i)
+            for j in old_ops:
+                self.deps[j].append(i)
+            self.fn[i], self.a[i], self.b[i] = old
+            for k, d in changed:
+                self.depth[k] = d
+
+        self._struct.append(undo)
+        return True
+
+    def _update_depths(self, i):
+        """Recompute depths from node i upwards; list of (node, old depth), or None if over the limit."""
+        changed = []
+        todo = {i}
+        order = [i]
+        limit = self.max_depth
+        # Dependents always have larger indices: process in increasing index order.
+        while order:
+            k = min(order)
+            order.remove(k)
+            todo.discard(k)
+            ops = self._active_ops(k)
+            d = 1 + max(self.depth[j] for j in ops) if ops else 1
+            if d == self.depth[k]:
+                continue
+            if d > limit:
+                for n, od in changed:
+                    self.depth[n] = od
+                return None
+            changed.append((k, self.depth[k]))
+            self.depth[k] = d
+            for m in self.deps[k]:
+                if m not in todo:
+                    todo.add(m)
+                    order.append(m)
+        return changed
+
+    def _set_value(self, i, value):
+        old = self.cval[i]
+        self.cval[i] = value
+
+        def undo():
+            self.cval[i] = old
+
+        self._struct.append(undo)
+
+    def mutate(self, rng: random.Random, const_sigma: float, i: int | None = None) -> list[int] | None:
+        """One random mutation; the head nodes it makes dirty, or None if nothing changed."""
+        lay = self.layout
+        if i is None:
+            i = rng.randrange(lay.const_start, lay.size)
+        k = self.kind[i]
+        if k == CONST:
+            self._set_value(i, min(max(self.cval[i] + rng.gauss(0.0, const_sigma), -COEF_LIMIT), COEF_LIMIT))
+        elif k == LTV:
+            self._set_value(i, self._mutate_ltv(rng, self.cval[i]))
+        elif k == FUNC:
+            if not self._mutate_function_node(rng, i):
+                return None
+        else:
+            return None
+        heads: list[int] = []
+        self._mark_dirty(i, heads)
+        return heads
+
+    def _mutate_ltv(self, rng, coef):
+        coef = list(coef)
+        j = rng.randrange(len(coef))
+        scale = 1.0 if j == 0 else 1.0 / self._xscale[j - 1]
+        if j > 0 and coef[j] != 0.0 and rng.random() < 0.2:
+            coef[j] = 0.0  # drop the variable from the transform
+        else:
+            # Bounded, so that c0 + sum(c_j x_j) stays finite for any |x_j| <= LIMIT.
+            coef[j] = min(max(coef[j] + rng.gauss(0.0, 0.3 * scale), -COEF_LIMIT), COEF_LIMIT)
+        return coef
+
+    def _mutate_function_node(self, rng, i) -> bool:
+        fn, a, b = self.fn[i], self.a[i], self.b[i]
+        nf = len(self.functions)
+        for _ in range(4):
+            if nf > 1 and rng.random() < 0.5:
+                new_fn = rng.randrange(nf - 1)
+                new_fn += new_fn >= fn
+                new_b = b
+                if self.arity[new_fn] == 2 and self.arity[fn] == 1:
+                    new_b = rng.randrange(i)  # the old second operand was inactive
+                if self._set_operands(i, new_fn, a, new_b):
+                    return True
+            else:
+                j = rng.randrange(i)
+                if self.arity[fn] == 2 and rng.random() < 0.5:
+                    ok = j != b and self._set_operands(i, fn, a, j)
+                else:
+                    ok = j != a and self._set_operands(i, fn, j, b)
+                if ok:
+                    return True
+        return False
+
+    # ------------------------------------------------------------- copying
+
+    def copy(self) -> "Population":
+        """An independent population sharing only the immutable input columns."""
+        new = object.__new__(Population)
+        new.__dict__.update(self.__dict__)
+        new.fn = list(self.fn)
+        new.a = list(self.a)
+        new.b = list(self.b)
+        new.cval = [list(c) if isinstance(c, list) else c for c in self.cval]
+        new.depth = list(self.depth)
+        new.deps = [list(d) for d in self.deps]
+        new.vals = list(self.vals)  # arrays are never written in place once cached
+        new.dirty = list(self.dirty)
+        new._journal = None
+        new._struct = []
+        if hasattr(self, "_stamp"):
+            new._stamp = list(self._stamp)
+        return new
+
+    def strip(self):
+        """Drop the cached outputs and data (for pickling a finished population)."""
+        self.vals = [None] * self.layout.size
+        self.dirty = [True] * self.layout.size
+        self.X = None
+        self._cols = None
+
+    # ------------------------------------------------------------ exporting
+
+    def to_expression(self, i, memo=None) -> Node:
+        """The expression rooted at node i (shared sub-DAGs become shared objects)."""
+        if memo is None:
+            memo = {}
+        hit = memo.get(i)
+        if hit is not None:
+            return hit
+        k = self.kind[i]
+        if k == IDENT:
+            node = Var(i)
+        elif k == CONST:
+            node = Const(float(self.cval[i]))
+        elif k == LTV:
+            node = _affine(self.cval[i])
+        else:
+            f = self.functions[self.fn[i]]
+            node = Call(f.name, tuple(self.to_expression(j, memo) for j in self._active_ops(i)))
+        memo[i] = node
+        return node
+
+    def check_invariants(self):
+        """Raise AssertionError if the DAG order, depths or dependents lists are inconsistent."""
+        L = self.layout.size
+        deps = [[] for _ in range(L)]
+        for i in range(L):
+            ops = self._active_ops(i)
+            for j in ops:
+                assert 0 <= j < i, f"node {i} has operand {j} not below it"
+                deps[j].append(i)
+            d = 1 + max(self.depth[j] for j in ops) if ops else 1
+            assert d == self.depth[i], f"node {i}: depth {self.depth[i]} recorded, {d} actual"
+            assert d <= self.max_depth, f"node {i}: depth {d} over the limit {self.max_depth}"
+        for i in range(L):
+            assert sorted(deps[i]) == sorted(self.deps[i]), f"node {i}: dependents list out of date"
+            if self.dirty[i]:
+                assert all(self.dirty[k] for k in self.deps[i]), f"dirty node {i} has a clean dependent"
+
+
+def _affine(coef) -> Node:
+    """c0 + c1*x0 + ... as an expression tree, zero terms left out."""
+    node: Node = Const(float(coef[0]))
+    for j, cj in enumerate(coef[1:]):
+        if cj != 0.0:
+            node = Call("+", (node, Call("*", (Const(float(cj)), Var(j)))))
+    return node

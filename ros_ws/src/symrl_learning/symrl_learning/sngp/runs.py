@@ -1,0 +1,149 @@
+"""Many independent SNGP runs, selection on validation RMSE (the paper's protocol).
+
+Run i gets the seed derived from (seed, i) by numpy's SeedSequence, so the
+runs, and hence the selected model, are the same whatever ``n_jobs`` is: the
+workers only change where each run is computed.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .regressor import SNGPRegressor
+
+
+def run_seeds(seed: int, n_runs: int) -> list[int]:
+    """The per-run seeds (63-bit ints) derived from one seed."""
+    children = np.random.SeedSequence(int(seed)).spawn(int(n_runs))
+    return [int(c.generate_state(1, np.uint64)[0] >> 1) for c in children]
+
+
+def rmse(pred, y, sample_weight=None) -> float:
+    y = np.asarray(y, dtype=float).reshape(-1)
+    r = np.asarray(pred, dtype=float).reshape(-1) - y
+    if sample_weight is None:
+        return float(math.sqrt(float(np.mean(r * r))))
+    w = np.asarray(sample_weight, dtype=float)
+    return float(math.sqrt(float(w @ (r * r) / w.sum())))
+
+
+@dataclass
+class RunsResult:
+    """All runs of a multi-run fit; ``best`` is the validation-best model."""
+
+    models: list[SNGPRegressor]
+    seeds: list[int]
+    train_rmse: np.ndarray
+    val_rmse: np.ndarray
+    seconds: np.ndarray  # wall time of each run, in its worker
+    best_index: int
+    wall_seconds: float = 0.0
+    n_jobs: int = 1
+    info: dict = field(default_factory=dict)
+
+    @property
+    def best(self) -> SNGPRegressor:
+        return self.models[self.best_index]
+
+    @property
+    def best_val_rmse(self) -> float:
+        return float(self.val_rmse[self.best_index])
+
+    @property
+    def median_val_rmse(self) -> float:
+        return float(np.median(self.val_rmse))
+
+    @property
+    def run_rmses(self) -> list[float]:
+        return [float(v) for v in self.val_rmse]
+
+
+def select_best(val_rmse) -> int:
+    """Index of the lowest validation RMSE; non-finite counts as worst, ties go to the first."""
+    v = np.asarray(val_rmse, dtype=float)
+    v = np.where(np.isfinite(v), v, np.inf)
+    return int(np.argmin(v))
+
+
+def _one_run(job):
+    index, seed, params, X_train, y_train, X_val, y_val, w_train, w_val, keep_state = job
+    t0 = time.perf_counter()
+    model = SNGPRegressor(**params).set_params(random_state=seed)
+    model.fit(X_train, y_train, sample_weight=w_train)
+    val = rmse(model.predict(X_val), y_val, w_val)
+    if not keep_state:
+        model.drop_state()
+    return index, model, model.train_rmse_, val, time.perf_counter() - t0
+
+
+def _print_progress(p: dict):
+    eta = p["eta_s"]
+    eta_txt = "?" if eta is None else f"{eta:.0f}s"
+    print(f"[sngp] runs {p['done']}/{p['total']}  best val RMSE {p['best_val_rmse']:.4g}  "
+          f"elapsed {p['elapsed_s']:.0f}s  left ~{eta_txt}", file=sys.stderr, flush=True)
+
+
+def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, progress=None,
+             sample_weight=None, val_sample_weight=None, keep_state=False, **params) -> RunsResult:
+    """n_runs independent fits with derived seeds; all kept, best on validation RMSE.
+
+    params are SNGPRegressor parameters (random_state is set per run).
+    progress: None, True (a line on stderr per finished run) or a callable
+    taking a dict with done, total, best_val_rmse, elapsed_s, eta_s.
+    n_jobs: worker processes (-1: all CPUs); results do not depend on it.
+    """
+    if n_runs < 1:
+        raise ValueError("n_runs must be >= 1")
+    params = dict(params)
+    params.pop("random_state", None)
+    SNGPRegressor(**params)  # fail fast on a bad parameter name
+    seeds = run_seeds(seed, n_runs)
+    X_train = np.asarray(X_train, dtype=float)
+    X_val = np.asarray(X_val, dtype=float)
+    jobs = [(i, s, params, X_train, y_train, X_val, y_val, sample_weight, val_sample_weight, keep_state)
+            for i, s in enumerate(seeds)]
+    if n_jobs is None or n_jobs == 0:
+        n_jobs = 1
+    if n_jobs < 0:
+        n_jobs = os.cpu_count() or 1
+    n_jobs = min(int(n_jobs), n_runs)
+    report = _print_progress if progress is True else (progress or None)
+    results: list = [None] * n_runs
+    t0 = time.perf_counter()
+    best = math.inf
+
+    def finished(res, done):
+        nonlocal best
+        results[res[0]] = res
+        best = min(best, res[3]) if math.isfinite(res[3]) else best
+        if report is not None:
+            elapsed = time.perf_counter() - t0
+            eta = elapsed / done * (n_runs - done) if done else None
+            report({"done": done, "total": n_runs, "best_val_rmse": best, "elapsed_s": elapsed, "eta_s": eta})
+
+    if n_jobs == 1:
+        for done, job in enumerate(jobs, 1):
+            finished(_one_run(job), done)
+    else:
+        import multiprocessing as mp
+
+        # Not fork: the caller may be a ROS node with live threads.
+        methods = mp.get_all_start_methods()
+        ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+        with ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx) as pool:
+            futures = [pool.submit(_one_run, job) for job in jobs]
+            for done, fut in enumerate(as_completed(futures), 1):
+                finished(fut.result(), done)
+    models = [r[1] for r in results]
+    train = np.array([r[2] for r in results], dtype=float)
+    val = np.array([r[3] for r in results], dtype=float)
+    secs = np.array([r[4] for r in results], dtype=float)
+    return RunsResult(models, seeds, train, val, secs, select_best(val),
+                      wall_seconds=time.perf_counter() - t0, n_jobs=n_jobs)
