@@ -103,7 +103,9 @@ def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, progre
         raise ValueError("n_runs must be >= 1")
     params = dict(params)
     params.pop("random_state", None)
-    SNGPRegressor(**params)  # fail fast on a bad parameter name
+    bad = sorted(set(params) - set(SNGPRegressor._param_names()))
+    if bad:  # fail before any run starts
+        raise ValueError(f"invalid SNGPRegressor parameter(s) {bad}")
     seeds = run_seeds(seed, n_runs)
     X_train = np.asarray(X_train, dtype=float)
     X_val = np.asarray(X_val, dtype=float)
