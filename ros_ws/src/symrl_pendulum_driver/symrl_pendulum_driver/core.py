@@ -9,9 +9,8 @@ host's safety rules:
   watchdog_periods * Ts;
 - an angle or velocity limit latches the e-stop (ESTOP to the device at once,
   re-sent each sample until the device confirms) until clear_estop();
-- at least one SETPOINT goes out per sample while streaming (a repeat of the
-  host's current set-point if nothing else was sent), so the device watchdog
-  trips only when the host itself is gone;
+- on every telemetry frame the host's current set-point is repeated, so the
+  device watchdog trips only when the host itself is gone;
 - close() and stop() send SETPOINT 0 V (IMMEDIATE) and STOP, so 0 V is the
   last thing the device is told on every orderly or exceptional exit.
 
@@ -188,7 +187,6 @@ class DriverCore:
             publish_errors=0,
         )
         self._setpoint = 0.0  # the host's current set-point (what a keepalive repeats)
-        self._sent_since_tick = False
         self._prev: tuple[float, int] | None = None  # (alpha, device_us) of the last sample
         self._prev_flags = 0
         self._estop_grace = 0  # telemetry frames to ignore the device's ESTOP flag for
@@ -199,6 +197,12 @@ class DriverCore:
         self.fault_active = False
 
     # --- lifecycle ------------------------------------------------------------------
+
+    def __enter__(self) -> "DriverCore":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()  # on an exception too: 0 V and STOP go out last
 
     def set_config(self, config: DriverConfig) -> None:
         """New parameters, taken while the port is closed; counters and the e-stop latch stay."""
@@ -421,8 +425,6 @@ class DriverCore:
         if pending is not None:
             pending.seq = seq
         self._ser.write(p.encode_frame(msg_type, seq, payload))
-        if msg_type == p.MsgType.SETPOINT:
-            self._sent_since_tick = True
         return seq
 
     def _send(self, msg_type: int, payload: bytes, pending: _Pending | None = None) -> bool:
@@ -564,7 +566,6 @@ class DriverCore:
             self._prev = None
             self._prev_flags = 0
             self._setpoint = 0.0
-            self._sent_since_tick = False
             self._last_rx_ns = now
             self._last_step = -1
             self.last_sample = None
@@ -624,6 +625,12 @@ class DriverCore:
         )
         self._last_step = tel.sample
         self.last_sample = sample
+        if self.state == LinkState.STREAMING:
+            # Repeat the current set-point (same value, LATCHED) on every sample, so the
+            # device watchdog sees a SETPOINT at least every Ts while this host lives.
+            # Before publishing: the controller's answer to this sample must come after it.
+            self.counters["keepalives"] += 1
+            self._send_setpoint(self._setpoint, p.SetpointMode.LATCHED)
         try:
             self.on_sample(sample)
         except Exception as exc:
@@ -631,10 +638,6 @@ class DriverCore:
             if self.counters["publish_errors"] == 1:
                 self.log("error", f"delivering a sample failed: {exc!r}")
         self.latency.add((self.now() - sample_ns) / 1e9)
-        if not self._sent_since_tick and self.state == LinkState.STREAMING:
-            self.counters["keepalives"] += 1
-            self._send_setpoint(self._setpoint, p.SetpointMode.LATCHED)
-        self._sent_since_tick = False
 
     # --- reporting --------------------------------------------------------------------------------
 
