@@ -22,6 +22,8 @@ setup(
     entry_points={
         "console_scripts": [
             "excitation = symrl_learning.excitation:main",
+            "learn = symrl_learning.learn:main",
+            "policy = symrl_learning.policy_node:main",
             "recorder = symrl_learning.recorder:main",
         ],
     },

@@ -1,0 +1,127 @@
+"""``policy.json`` (format ``symrl.policy/1``): what the policy node loads. No ROS.
+
+    {"format": "symrl.policy/1",
+     "plant": "arm", "ts": 0.05,
+     "model": {<a whole symrl.model/1 document, inline>},
+     "value": {<SNGPRegressor.to_dict() of V over the regressor columns>},
+     "actions": [-5, ..., 5], "gamma": 0.99,
+     "reward": {"type": "quadratic_tracking", "output": "alpha", "reference": 0.785..., ...},
+     "selection": {"cumulative_reward": ..., "run": r, "iteration": j, ...},
+     "provenance": {...}}
+
+V takes the regressor xi_k only (its variables are the model's regressors).
+Loading parses expressions with the whitelisting parser (never eval) and
+refuses anything malformed with an ArtifactError naming the file and field.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from symrl_learning.artifacts import ArtifactError, model_from_dict, model_to_dict, read_json, write_json_atomic
+from symrl_learning.greedy import GreedyPolicy
+from symrl_learning.narx import NarxLayout
+from symrl_learning.reward import RewardError, parse_reward
+from symrl_learning.sngp import ModelDictError, SNGPRegressor
+
+POLICY_FORMAT = "symrl.policy/1"
+
+# Input limits of the plants a policy may drive (symrl_plants.dynamics; the
+# pendulum rig takes the arm's [-5, 5] V).
+PLANT_LIMITS = {"arm": (-5.0, 5.0), "pendulum": (-5.0, 5.0), "hopper": (-200.0, 200.0)}
+
+
+@dataclass
+class LoadedPolicy:
+    path: str
+    sha256: str
+    plant: str
+    ts: float
+    layout: NarxLayout
+    policy: GreedyPolicy
+    doc: dict
+
+
+def policy_to_dict(plant, ts, model, value: SNGPRegressor, actions, gamma, reward_spec, selection, provenance):
+    v = value.to_dict()
+    if v.get("variables") != list(model.layout.regressors):
+        raise ValueError(f"V-function variables {v.get('variables')} are not the regressors {list(model.layout.regressors)}")
+    return {
+        "format": POLICY_FORMAT,
+        "plant": str(plant),
+        "ts": float(ts),
+        "model": model_to_dict(model),
+        "value": v,
+        "actions": [float(a) for a in actions],
+        "gamma": float(gamma),
+        "reward": reward_spec.to_dict(),
+        "selection": selection,
+        "provenance": provenance,
+    }
+
+
+def save_policy(path, doc: dict) -> None:
+    write_json_atomic(path, doc)
+
+
+def policy_from_dict(doc, path="<dict>", sha256: str = "") -> LoadedPolicy:
+    if not isinstance(doc, dict):
+        raise ArtifactError(path, "<top>", "must be a JSON object")
+    if doc.get("format") != POLICY_FORMAT:
+        raise ArtifactError(path, "format", f"expected {POLICY_FORMAT!r}, got {doc.get('format')!r}")
+    for key in ("plant", "ts", "model", "value", "actions", "gamma", "reward"):
+        if key not in doc:
+            raise ArtifactError(path, key, "missing")
+    model = model_from_dict(doc["model"], f"{path} (model)")
+    layout = NarxLayout(tuple(model.layout.outputs), model.layout.ny, model.layout.nu)
+    try:
+        value = SNGPRegressor.from_dict(doc["value"])
+    except ModelDictError as err:
+        raise ArtifactError(path, f"value.{err.field}", err.problem) from None
+    except ValueError as err:
+        raise ArtifactError(path, "value", str(err)) from None
+    if list(value.variables_) != list(model.layout.regressors):
+        raise ArtifactError(path, "value.variables",
+                            f"must be the regressors {list(model.layout.regressors)}, got {list(value.variables_)}")
+    try:
+        actions = np.array([float(a) for a in doc["actions"]])
+    except (TypeError, ValueError):
+        raise ArtifactError(path, "actions", f"must be a list of numbers, got {doc['actions']!r}") from None
+    if len(actions) < 1 or not np.all(np.isfinite(actions)):
+        raise ArtifactError(path, "actions", "must be a non-empty list of finite numbers")
+    gamma, ts = doc["gamma"], doc["ts"]
+    if not isinstance(gamma, (int, float)) or not 0.0 <= gamma <= 1.0:
+        raise ArtifactError(path, "gamma", f"must be a number in [0, 1], got {gamma!r}")
+    if not isinstance(ts, (int, float)) or not (math.isfinite(ts) and ts > 0):
+        raise ArtifactError(path, "ts", f"must be a positive number, got {ts!r}")
+    try:
+        reward = parse_reward(doc["reward"], "reward").bind(layout)
+    except RewardError as err:
+        raise ArtifactError(path, "reward", str(err)) from None
+    policy = GreedyPolicy(layout, model, value, actions, reward, float(gamma))
+    return LoadedPolicy(str(path), sha256, str(doc["plant"]), float(ts), layout, policy, doc)
+
+
+def load_policy(path) -> LoadedPolicy:
+    """A policy.json as a LoadedPolicy; ``.policy.action(xi)`` gives u_k."""
+    path = Path(path)
+    doc = read_json(path)
+    sha = hashlib.sha256(path.read_bytes()).hexdigest()
+    return policy_from_dict(doc, str(path), sha)
+
+
+def check_policy_fits(loaded: LoadedPolicy, plant: str | None) -> None:
+    """Refuse a policy made for another plant or with actions beyond its limits."""
+    if not plant:
+        return
+    if loaded.plant != plant:
+        raise ArtifactError(loaded.path, "plant", f"the policy is for {loaded.plant!r}, this controls {plant!r}")
+    lo, hi = PLANT_LIMITS.get(plant, (-math.inf, math.inf))
+    bad = [float(a) for a in loaded.policy.actions if not lo <= a <= hi]
+    if bad:
+        raise ArtifactError(loaded.path, "actions", f"{bad} lie outside the {plant}'s input limits [{lo}, {hi}]")

@@ -1,0 +1,87 @@
+"""Symbolic value iteration against a closed-form optimum, and the greedy policy maths."""
+
+import numpy as np
+import pytest
+
+from symrl_learning.artifacts import ModelLayout, SymbolicModel
+from symrl_learning.greedy import GreedyPolicy, simulate_on_model
+from symrl_learning.narx import NarxLayout
+from symrl_learning.reward import QuadraticTracking
+from symrl_learning.sngp import SNGPRegressor, SymbolicExpression, parse
+from symrl_learning.vi import bellman_targets, transitions, value_iteration
+
+A, B, Q, R, GAMMA = 0.9, 0.5, 1.0, 0.1, 0.9
+
+
+def linear_model(a=A, b=B):
+    """y_{k+1} = a y_k + b u_k as a symbolic model file would hold it."""
+    layout = ModelLayout.narx(("y",), 1, 1)
+    expr = SymbolicExpression((parse("x0"), parse("x1")), (a, b), 0.0, tuple(layout.columns))
+    return SymbolicModel(layout, {"y": SNGPRegressor.from_dict(expr.to_dict())})
+
+
+def riccati(a=A, b=B, q=Q, r=R, gamma=GAMMA):
+    """P of V*(y) = -P y^2 for rho = -(q y_k^2 + r u_k^2), discount gamma."""
+    p = 0.0
+    for _ in range(10_000):
+        p = q + gamma * a * a * p - (gamma * a * b * p) ** 2 / (r + gamma * b * b * p)
+    return p
+
+
+def test_value_iteration_converges_to_the_lqr_value():
+    layout = NarxLayout(("y",), 1, 1)
+    model = linear_model()
+    reward = QuadraticTracking("y", 0.0, weight=Q, input_weight=R).bind(layout)
+    grid = np.linspace(-1.0, 1.0, 201)[:, None]
+    actions = np.linspace(-2.0, 2.0, 401)  # fine: the discrete argmax ~ the continuous one
+    tr = transitions(model, layout, grid, actions, reward)
+    reg = SNGPRegressor(population_size=100, n_generations=200, epoch_length=200, n_threads=1,
+                        function_set=("*", "+", "-", "square"), random_state=3, variable_names=["y[k]"])
+
+    def fit_next(x, targets, j):
+        reg.fit(x, targets) if j == 1 else reg.refit(targets)
+        return SNGPRegressor.from_dict(reg.to_dict())
+
+    values = value_iteration(tr, GAMMA, 80, fit_next)
+    assert len(values) == 81  # V_0 = 0 and one per iteration, all kept
+    v_star = -riccati() * grid[:, 0] ** 2
+    err = np.abs(values[-1].predict(grid) - v_star).max()
+    # Stated tolerance: 0.1 % of the largest |V*| on the grid (measured: 3e-5 relative;
+    # the 0.01-wide action grid and SNGP's fit of -P y^2 leave that much).
+    print(f"\nLQR: P = {riccati():.6f}, max |V_80 - V*| = {err:.2e} (max |V*| = {np.abs(v_star).max():.3f})")
+    assert err < 1e-3 * np.abs(v_star).max()
+    # From V_0 = 0 (error max |V*|) it came down by orders of magnitude.
+    assert np.abs(values[0].predict(grid) - v_star).max() > 100 * err
+
+
+def test_bellman_targets_are_the_max_over_actions():
+    layout = NarxLayout(("y",), 1, 1)
+    reward = QuadraticTracking("y", 0.5, input_weight=0.2, on="next").bind(layout)
+    xi = np.array([[0.0], [1.0]])
+    actions = np.array([-1.0, 0.0, 1.0])
+    tr = transitions(linear_model(), layout, xi, actions, reward)
+    v_next = np.arange(6.0)
+    t = bellman_targets(tr, v_next, 0.5)
+    for i, y in enumerate(xi[:, 0]):
+        q = [-(0.5 - (A * y + B * u)) ** 2 - 0.2 * u * u + 0.5 * v_next[i * 3 + j] for j, u in enumerate(actions)]
+        assert t[i] == pytest.approx(max(q))
+
+
+def test_greedy_policy_is_the_argmax_and_refinement_never_worse():
+    layout = NarxLayout(("y",), 1, 1)
+    reward = QuadraticTracking("y", 0.0, input_weight=R).bind(layout)
+    p = riccati()
+    v_expr = SymbolicExpression((parse("square(x0)"),), (-p,), 0.0, ("y[k]",))
+    policy = GreedyPolicy(layout, linear_model(), SNGPRegressor.from_dict(v_expr.to_dict()),
+                          np.arange(-2.0, 2.01, 0.5), reward, GAMMA)
+    y = 0.8
+    q = [-(y * y + R * u * u) + GAMMA * -p * (A * y + B * u) ** 2 for u in policy.actions]
+    assert policy.action([y]) == policy.actions[int(np.argmax(q))]
+    u_opt = -GAMMA * p * A * B * y / (R + GAMMA * p * B * B)
+    j = int(policy.action_index([[y]])[0])
+    u_ref = policy.refine(np.array([y]), j)
+    assert abs(u_ref - u_opt) < abs(policy.actions[j] - u_opt)
+    assert abs(u_ref - u_opt) < 1e-3
+    # Closed loop on the model, vectorised over starts: y shrinks to 0 from both sides.
+    ys, us, rs = simulate_on_model(policy, np.array([[1.0], [-1.0]]), 30)
+    assert np.all(np.abs(ys[:, -1, 0]) < 0.05) and np.all(rs <= 0)
