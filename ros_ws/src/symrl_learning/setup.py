@@ -24,6 +24,7 @@ setup(
             "excitation = symrl_learning.excitation:main",
             "learn = symrl_learning.learn:main",
             "policy = symrl_learning.policy_node:main",
+            "evaluate = symrl_learning.evaluate:main",
             "recorder = symrl_learning.recorder:main",
         ],
     },

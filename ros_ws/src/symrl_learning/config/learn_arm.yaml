@@ -31,9 +31,12 @@ selection:                   # simulate every V on the symbolic model from these
   horizon: 100               # steps (5 s); cumulative reward = mean over starts of the sum of rho
 physical_check:              # the selected policy on the physical model (pure Python)
   initial_states: [[0.392699081698724, 0.0], [0.785398163397448, 0.0], [1.178097245096172, 0.0], [1.570796326794897, 0.0], [1.963495408493621, 0.0], [2.356194490192345, 0.0], [2.748893571891069, 0.0], [3.534291735288517, 0.0], [3.926990816987241, 0.0], [4.319689898685965, 0.0], [4.71238898038469, 0.0], [5.105088062083414, 0.0], [5.497787143782138, 0.0], [5.890486225480862, 0.0], [0.0, 0.0], [3.141592653589793, 0.0]]
-  duration_s: 5.0
+  duration_s: 10.0           # reach within 5 s and stay: judged over 10 s
   tolerance: 0.1
 presets:
+  demo:                      # the README's default: about 10 minutes on 2 cores
+    model: {n_runs: 4}
+    value: {n_runs: 4, n_iterations: 100}
   small:                     # demos and tests: a couple of minutes on 2 cores
     model: {population_size: 200, n_epochs: 4, epoch_length: 500, n_runs: 2}
     value: {population_size: 200, generations_per_iteration: 100, n_runs: 2, n_iterations: 30}
