@@ -42,6 +42,24 @@ def ros_domain(monkeypatch):
         os.close(fd)
 
 
+@pytest.fixture(scope="module")
+def ros_domain_module():
+    """Like ros_domain, for a module whose tests share one ROS graph or one run."""
+    domain, fd = _claim_domain()
+    saved = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    try:
+        yield domain
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        os.close(fd)
+
+
 @pytest.fixture
 def rclpy_context(ros_domain):
     """An initialised rclpy context on the test's own domain, shut down after."""
