@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""Real-time figures of the policy node (issue 5), printed beside their targets.
+
+1. compute: the per-step decision (window -> argmax over U) of each policy
+   file given, timed in-process over a closed-loop run: p50 / p99 (target p99
+   below 1 ms);
+2. ROS loop: plant_sim (realtime, Ts 0.05 s) and the policy node as processes
+   for --seconds; measurement-to-command latency read off the header stamps
+   (plant publish -> policy publish, one clock), p50 / p99 / max, and deadline
+   misses (a step whose command came later than Ts, or never); once on an idle
+   machine and once with the other cores loaded by busy processes.
+
+  source scripts/env.sh
+  python scripts/bench_realtime.py --arm runs/arm/learn/policy.json \\
+      [--hopper runs/hopper/policy.json] [--seconds 120]
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import os
+import sys
+import time
+
+import numpy as np
+
+from symrl_learning.closed_loop import decide
+from symrl_learning.policy_file import load_policy
+from symrl_learning.processes import NodeGroup, executable, ros_args
+from symrl_learning.window import RegressorWindow
+from symrl_plants.dynamics import make_plant
+
+
+def compute_times(path: str, n_steps: int) -> np.ndarray:
+    loaded = load_policy(path)
+    plant = make_plant("arm" if loaded.plant == "pendulum" else loaded.plant)
+    window = RegressorWindow(loaded.layout)
+    x = np.array(plant.default_state if plant.name == "hopper" else [np.pi, 0.0])
+    u, times = 0.0, []
+    for k in range(n_steps):
+        window.push(k, plant.output(x), u)
+        t0 = time.perf_counter()
+        d = decide(loaded.policy, window)
+        times.append(time.perf_counter() - t0)
+        u = plant.saturate(d.u)
+        x = plant.step(x, u)
+    return np.array(times[loaded.layout.ny :])  # timed decisions only, not the safe first ones
+
+
+def busy(stop):
+    while not stop.is_set():
+        pass
+
+
+def ros_loop(policy: str, seconds: float, loaded_cores: int):
+    import rclpy
+    from rclpy.node import Node
+    from symrl_msgs.msg import Command, Measurement
+
+    stop = mp.Event()
+    burners = [mp.Process(target=busy, args=(stop,), daemon=True) for _ in range(loaded_cores)]
+    for b in burners:
+        b.start()
+    meas, cmds = {}, {}
+    try:
+        with NodeGroup() as group:
+            group.start("policy", [executable("symrl_learning", "policy"), *ros_args(policy=policy)])
+            group.start("plant_sim", [executable("symrl_plants", "plant_sim"), *ros_args(plant="arm", mode="realtime")])
+            rclpy.init()
+            node = Node("bench_realtime")
+
+            def stamp(m):
+                return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+
+            node.create_subscription(Measurement, "measurement", lambda m: meas.setdefault(m.step, stamp(m)), 100)
+            node.create_subscription(Command, "command", lambda c: cmds.setdefault(c.step, stamp(c)), 100)
+            t_end = time.monotonic() + seconds + 2.0
+            while time.monotonic() < t_end:
+                rclpy.spin_once(node, timeout_sec=0.05)
+                group.check()
+            node.destroy_node()
+            rclpy.try_shutdown()
+    finally:
+        stop.set()
+        for b in burners:
+            b.join(timeout=2)
+    steps = sorted(meas)[2:-2]  # skip the start and the cut-off end
+    ts = 0.05
+    lat = np.array([cmds[s] - meas[s] for s in steps if s in cmds])
+    missing = sum(1 for s in steps if s not in cmds)
+    late = int(np.count_nonzero(lat > ts))
+    return lat, missing + late, len(steps)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--arm", required=True, help="an arm policy.json")
+    ap.add_argument("--hopper", help="a hopper policy.json")
+    ap.add_argument("--seconds", type=float, default=120.0, help="duration of each ROS run")
+    ap.add_argument("--steps", type=int, default=3000, help="decisions timed per policy")
+    args = ap.parse_args()
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+    print("policy compute per step (in-process, decide()):")
+    for name, path in (("arm", args.arm), ("hopper", args.hopper)):
+        if path:
+            t = compute_times(path, args.steps) * 1e3
+            p50, p99 = np.percentile(t, [50, 99])
+            print(f"  {name:6s} p50 {p50:.3f} ms  p99 {p99:.3f} ms  max {t.max():.3f} ms  "
+                  f"(target p99 < 1 ms: {'met' if p99 < 1 else 'NOT met'})")
+    cores = max(1, (os.cpu_count() or 2) - 1)
+    for label, load in (("idle", 0), (f"{cores} other core(s) loaded", cores)):
+        lat, misses, n = ros_loop(args.arm, args.seconds, load)
+        lat_ms = lat * 1e3
+        p50, p99 = np.percentile(lat_ms, [50, 99])
+        print(f"ROS realtime loop, arm Ts 0.05 s, {args.seconds:.0f} s, {label}: {n} steps, latency "
+              f"p50 {p50:.2f} ms p99 {p99:.2f} ms max {lat_ms.max():.2f} ms, deadline misses {misses} "
+              f"(target p99 < 5 ms, no misses: {'met' if p99 < 5 and misses == 0 else 'NOT met'})")
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
