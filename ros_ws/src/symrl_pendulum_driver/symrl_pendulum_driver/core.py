@@ -33,7 +33,7 @@ import serial
 
 from . import protocol as p
 from .calibration import Calibration
-from .safety import EstopLatch, HostWatchdog, Limits, gate_command, limit_violation
+from .safety import EstopLatch, HostWatchdog, Limits, VelocityTrip, angle_violation, gate_command, limit_violation
 from .timing import DeviceClock, LatencyWindow, RateMeter
 
 
@@ -62,6 +62,7 @@ class DriverConfig:
     direction: int = 1
     wrap: str = "none"
     max_velocity: float = 60.0
+    velocity_trip_samples: int = 2  # consecutive over-limit samples that trip the e-stop
     alpha_min: float = -math.inf
     alpha_max: float = math.inf
     handshake_timeout: float = 1.0
@@ -81,6 +82,7 @@ class DriverConfig:
             raise ValueError(f"handshake_timeout must be positive, got {self.handshake_timeout}")
         self.calibration()  # validates counts_per_rev, direction, wrap
         self.limits()
+        VelocityTrip(self.velocity_trip_samples)
 
     def calibration(self) -> Calibration:
         return Calibration(self.counts_per_rev, self.zero_offset, self.direction, self.wrap)
@@ -165,6 +167,7 @@ class DriverCore:
         self.clock = DeviceClock()
         self.estop = EstopLatch()
         self.watchdog = HostWatchdog(config.watchdog_periods * self.ts_ns)
+        self.velocity_trip = VelocityTrip(config.velocity_trip_samples)
         self.latency = LatencyWindow()
         self.rate = RateMeter(self.now())
         self.counters = dict(
@@ -213,6 +216,7 @@ class DriverCore:
         self.limits = config.limits()
         self.ts_ns = int(round(config.ts * 1e9))
         self.watchdog.timeout_ns = config.watchdog_periods * self.ts_ns
+        self.velocity_trip = VelocityTrip(config.velocity_trip_samples)
 
     def open(self) -> DeviceInfo:
         """Open the port, handshake, configure. DriverError says what failed."""
@@ -564,6 +568,7 @@ class DriverCore:
             self.state = LinkState.STREAMING
             self.clock.reset()
             self._prev = None
+            self.velocity_trip.reset()
             self._prev_flags = 0
             self._setpoint = 0.0
             self._last_rx_ns = now
@@ -608,7 +613,7 @@ class DriverCore:
             self.counters["estop_resends"] += 1
             self._send(p.MsgType.ESTOP, b"")
             self._estop_grace = 1
-        violation = limit_violation(alpha, velocity, self.limits)
+        violation = angle_violation(alpha, self.limits) or self.velocity_trip.check(velocity, self.limits)
         if violation is not None and not self.estop.latched:
             self.trip_estop(violation)
         sample = Sample(

@@ -18,8 +18,10 @@ topics, services, parameters and lifecycle transitions.
 
 from __future__ import annotations
 
+import faulthandler
 import math
 import os
+import signal
 import threading
 
 import rclpy
@@ -60,6 +62,7 @@ PARAMETERS = {
     "direction": (1, "+1 if counts grow with alpha (pi = up), -1 if they fall"),
     "wrap": ("none", "angle wrapping: none (continuous, as the paper), zero_to_two_pi, minus_pi_to_pi"),
     "max_velocity": (60.0, "e-stop when |alpha_dot| exceeds this, rad/s"),
+    "velocity_trip_samples": (2, "consecutive samples over max_velocity that trip the e-stop"),
     "alpha_min": (-math.inf, "e-stop when alpha falls below this, rad"),
     "alpha_max": (math.inf, "e-stop when alpha rises above this, rad"),
     "handshake_timeout": (1.0, "s to wait for the device's answers"),
@@ -111,6 +114,7 @@ class PendulumDriver(LifecycleNode):
             direction=int(get("direction")),
             wrap=str(get("wrap")),
             max_velocity=float(get("max_velocity")),
+            velocity_trip_samples=int(get("velocity_trip_samples")),
             alpha_min=float(get("alpha_min")),
             alpha_max=float(get("alpha_max")),
             handshake_timeout=float(get("handshake_timeout")),
@@ -118,8 +122,14 @@ class PendulumDriver(LifecycleNode):
         )
 
     def _log(self, level: str, msg: str) -> None:
+        # One call site per severity: rclpy refuses a call site whose severity changes.
         logger = self.get_logger()
-        {"error": logger.error, "warn": logger.warning, "info": logger.info}.get(level, logger.info)(msg)
+        if level == "error":
+            logger.error(msg)
+        elif level == "warn":
+            logger.warning(msg)
+        else:
+            logger.info(msg)
 
     # --- lifecycle ----------------------------------------------------------------------
 
@@ -294,6 +304,8 @@ class PendulumDriver(LifecycleNode):
 
 
 def main(args=None) -> None:
+    # `kill -USR1 <pid>` prints every thread's stack: what an operator needs when a node hangs.
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     rclpy.init(args=args)
     node = None
     try:

@@ -49,15 +49,48 @@ def gate_command(u: float, limits: Limits, estop_reason: str | None) -> GateResu
     return GateResult(True, v, clipped=v != u)
 
 
-def limit_violation(alpha: float, velocity: float | None, limits: Limits) -> str | None:
-    """Why (alpha, velocity) must trip the e-stop, or None."""
+def angle_violation(alpha: float, limits: Limits) -> str | None:
     if not math.isfinite(alpha):
         return f"angle reading {alpha} is not finite"
     if alpha < limits.alpha_min or alpha > limits.alpha_max:
         return f"angle {alpha:.3f} rad outside [{limits.alpha_min}, {limits.alpha_max}]"
+    return None
+
+
+def velocity_violation(velocity: float | None, limits: Limits) -> str | None:
     if velocity is not None and abs(velocity) > limits.max_velocity:
         return f"|velocity| {abs(velocity):.1f} rad/s above max_velocity {limits.max_velocity}"
     return None
+
+
+def limit_violation(alpha: float, velocity: float | None, limits: Limits) -> str | None:
+    """Why (alpha, velocity) must trip the e-stop, or None."""
+    return angle_violation(alpha, limits) or velocity_violation(velocity, limits)
+
+
+class VelocityTrip:
+    """Trips after `samples` consecutive over-limit velocities.
+
+    A velocity from one finite difference can spike once without the link
+    moving that fast: an encoder glitch, or a pendulum placed by hand (or by the
+    emulator's side channel) between two samples. A runaway stays over the limit.
+    """
+
+    def __init__(self, samples: int = 2):
+        if samples < 1:
+            raise ValueError(f"velocity_trip_samples must be >= 1, got {samples}")
+        self.samples = samples
+        self._count = 0
+
+    def reset(self) -> None:
+        self._count = 0
+
+    def check(self, velocity: float | None, limits: Limits) -> str | None:
+        reason = velocity_violation(velocity, limits)
+        self._count = self._count + 1 if reason else 0
+        if reason and self._count >= self.samples:
+            return f"{reason} on {self._count} consecutive samples"
+        return None
 
 
 class EstopLatch:

@@ -71,6 +71,13 @@ def wait_for():
     return _wait_for
 
 
+@pytest.fixture(scope="module")
+def module_tmp():
+    path = pathlib.Path(tempfile.mkdtemp(prefix="pend-"))
+    yield path
+    shutil.rmtree(path, ignore_errors=True)
+
+
 @pytest.fixture
 def short_tmp():
     # Unix socket paths are limited to 107 bytes; pytest's tmp_path can be longer.
@@ -103,10 +110,8 @@ DOMAINS = range(60, 80)  # this package's share; other suites use other ranges
 _LOCK_DIR = os.path.join(tempfile.gettempdir(), "symrl-ros-domains")
 
 
-@pytest.fixture
-def pendulum_domain(monkeypatch):
-    """A ROS_DOMAIN_ID in 60-79 that no other process holds (flock), exported with
-    discovery on localhost, so concurrent runs never hear each other."""
+def _claim_domain():
+    """A ROS_DOMAIN_ID in 60-79 that no other process holds (flock'ed file)."""
     os.makedirs(_LOCK_DIR, exist_ok=True)
     for domain in DOMAINS:
         fd = os.open(os.path.join(_LOCK_DIR, f"{domain}.lock"), os.O_CREAT | os.O_RDWR, 0o666)
@@ -115,11 +120,24 @@ def pendulum_domain(monkeypatch):
         except BlockingIOError:
             os.close(fd)
             continue
-        monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        try:
-            yield domain
-        finally:
-            os.close(fd)
-        return
+        return domain, fd
     raise RuntimeError(f"no free ROS domain in {DOMAINS} (locks in {_LOCK_DIR})")
+
+
+@pytest.fixture(scope="module")
+def pendulum_domain():
+    """Our own domain, discovery on localhost, exported for the processes a test starts,
+    so concurrent runs never hear each other. Module-scoped: a module shares one graph."""
+    domain, fd = _claim_domain()
+    saved = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    try:
+        yield domain
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+        os.close(fd)

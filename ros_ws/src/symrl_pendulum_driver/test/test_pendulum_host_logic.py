@@ -6,7 +6,7 @@ import pytest
 
 from symrl_pendulum_driver.calibration import Calibration
 from symrl_pendulum_driver.diagnostics import ERROR, OK, WARN, DiagnosticsReporter, key_values
-from symrl_pendulum_driver.safety import EstopLatch, HostWatchdog, Limits, gate_command, limit_violation
+from symrl_pendulum_driver.safety import EstopLatch, HostWatchdog, Limits, VelocityTrip, gate_command, limit_violation
 from symrl_pendulum_driver.timing import DeviceClock, LatencyWindow, RateMeter
 
 
@@ -57,6 +57,19 @@ def test_limit_violation_reasons():
     assert "velocity" in limit_violation(3.0, -51.0, lim)
     assert "angle 7.500" in limit_violation(7.5, 0.0, lim)
     assert "not finite" in limit_violation(math.nan, 0.0, lim)
+
+
+def test_velocity_trip_needs_consecutive_samples():
+    lim = Limits(max_velocity=50.0)
+    trip = VelocityTrip(samples=2)
+    assert trip.check(80.0, lim) is None  # one spike: a glitch or a placed pendulum
+    assert trip.check(10.0, lim) is None
+    assert trip.check(-80.0, lim) is None
+    reason = trip.check(-70.0, lim)
+    assert reason and "2 consecutive samples" in reason
+    assert VelocityTrip(samples=1).check(51.0, lim) is not None
+    with pytest.raises(ValueError, match="velocity_trip_samples"):
+        VelocityTrip(samples=0)
 
 
 def test_estop_latch_keeps_first_reason_until_cleared():
