@@ -27,35 +27,17 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
 
+from symrl_learning.collect import collect
 from symrl_learning.evaluate import evaluate, table
 from symrl_learning.learn import learn, summary_markdown
 from symrl_learning.learn_config import load_config
-from symrl_learning.processes import NodeDied, NodeGroup, executable, ros_args
+from symrl_learning.processes import NodeDied
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def say(msg: str) -> None:
     print(f"\n== {msg}", flush=True)
-
-
-def collect(out: Path, protocol: Path, seed: int) -> Path:
-    bag = out / "bag"
-    with NodeGroup(out / "logs" / "collect") as group:
-        group.start("recorder", [executable("symrl_learning", "recorder"),
-                                 *ros_args(output=str(bag), custom_data=["plant=arm", "protocol=arm_paper"])])
-        group.start("plant_sim", [executable("symrl_plants", "plant_sim"),
-                                  *ros_args(plant="arm", mode="lockstep", wait_for_subscribers=2,
-                                            lockstep_timeout=5.0)])
-        exc = group.start("excitation", [executable("symrl_learning", "excitation"),
-                                         *ros_args(protocol=str(protocol), mode="lockstep", seed=seed)],
-                          expect_exit=True)
-        rc = group.wait(exc, timeout_s=600)
-        if rc != 0:
-            raise NodeDied(f"excitation failed with status {rc}:\n{group.tail(exc)}")
-    if not (bag / "metadata.yaml").exists():
-        raise NodeDied(f"the recorder did not close {bag}")
-    return bag
 
 
 def main(argv=None) -> int:
@@ -76,7 +58,7 @@ def main(argv=None) -> int:
     t0 = time.monotonic()
     try:
         say("1-2. collecting data: plant_sim (arm, lockstep) + excitation (paper protocol) + recorder")
-        bag = collect(out, share / "protocol_arm.yaml", args.seed)
+        bag = collect(out, "arm", share / "protocol_arm.yaml", "arm_paper", args.seed)
         say(f"bag written: {bag}")
         say(f"3. learning ({'paper settings' if preset is None else 'preset ' + preset})")
         cfg = load_config(share / "learn_arm.yaml", preset)
