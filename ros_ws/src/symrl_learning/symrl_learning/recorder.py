@@ -95,13 +95,18 @@ class Recorder(Node):
         if not output:
             raise ValueError("parameter output (the bag directory to create) is required")
         if depth < 1 or flush_period <= 0.0:
-            raise ValueError(f"queue_depth must be >= 1 and flush_period > 0, got {depth}, {flush_period}")
+            raise ValueError(
+                f"queue_depth must be >= 1 and flush_period > 0, got {depth}, {flush_period}"
+            )
 
         # A reliable, deep queue: at 1000 msg/s a 1 s stall of this node loses nothing.
         self.qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE
         )
-        explicit = {self.resolve_topic_name(k): full_type_name(v) for k, v in parse_pairs(types, "types").items()}
+        explicit = {
+            self.resolve_topic_name(k): full_type_name(v)
+            for k, v in parse_pairs(types, "types").items()
+        }
         self.topics = {}  # resolved topic -> type, None until known
         for name in topics:
             resolved = self.resolve_topic_name(name)
@@ -161,14 +166,18 @@ class Recorder(Node):
                     f"topic {topic} is advertised as {graph[topic]}, recording it as {msgtype}",
                     throttle_duration_sec=10.0,
                 )
-            if msgtype is not None and not self.bag.has_topic(topic) and self.count_publishers(topic):
+            live = msgtype is not None and self.count_publishers(topic) > 0
+            if live and not self.bag.has_topic(topic):
                 self._add_to_bag(topic)
 
     def on_message(self, topic: str, raw: bytes, info: dict) -> None:
         if not self.bag.has_topic(topic):
             self._add_to_bag(topic)
         # Bag time: the receive instant (rosbag2's log time), or the sim clock.
-        stamp = self.get_clock().now().nanoseconds if self.use_sim_time else info["received_timestamp"]
+        if self.use_sim_time:
+            stamp = self.get_clock().now().nanoseconds
+        else:
+            stamp = info["received_timestamp"]
         self.bag.write(topic, stamp, raw)
         self.last_message_ns = time.monotonic_ns()
 

@@ -95,7 +95,10 @@ def test_rosbags_reader_and_metadata(sample_bag):
     assert topics["/measurement"]["message_count"] == 50
     with Reader(path) as reader:
         conns = {c.topic: c for c in reader.connections}
-        for topic, msgtype in (("/measurement", bag_io.MEASUREMENT_TYPE), ("/command", bag_io.COMMAND_TYPE)):
+        for topic, msgtype in (
+            ("/measurement", bag_io.MEASUREMENT_TYPE),
+            ("/command", bag_io.COMMAND_TYPE),
+        ):
             conn = conns[topic]
             assert conn.msgtype == msgtype
             assert conn.msgdef.data == bag_io.message_definition(msgtype)
@@ -239,7 +242,8 @@ def test_read_errors_name_bag_and_topic(tmp_path, sample_bag):
         bag_io.read_measurements(tmp_path / "nope")
     with pytest.raises(BagError, match=f"bag {path}: no topic /meas; it has: /command .*/measurement"):
         bag_io.read_measurements(path, "/meas")
-    with pytest.raises(BagError, match=f"bag {path}: topic /measurement has type .*Measurement, expected .*Command"):
+    wrong_type = f"bag {path}: topic /measurement has type .*Measurement, expected .*Command"
+    with pytest.raises(BagError, match=wrong_type):
         bag_io.read_commands(path, "/measurement")
     (tmp_path / "half").mkdir()
     with pytest.raises(BagError, match="half: no metadata.yaml"):
@@ -250,7 +254,8 @@ def test_read_errors_name_bag_and_topic(tmp_path, sample_bag):
         bag.add_topic("/measurement", bag_io.MEASUREMENT_TYPE)
         bag.write("/measurement", 1, serialize_message(measurement(0, [1.0, 2.0])))
         bag.write("/measurement", 2, serialize_message(measurement(1, [1.0], names=("alpha",))))
-    with pytest.raises(BagError, match=r"mixed: topic /measurement: message 1 \(step 1\) has names \['alpha'\]"):
+    mixed_names = r"mixed: topic /measurement: message 1 \(step 1\) has names \['alpha'\]"
+    with pytest.raises(BagError, match=mixed_names):
         bag_io.read_measurements(mixed)
 
 

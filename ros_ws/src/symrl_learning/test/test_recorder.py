@@ -16,6 +16,12 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from mcap.exceptions import EndOfFile
+from mcap.records import Channel as McapChannel
+from mcap.records import Message as McapMessage
+from mcap.records import Schema as McapSchema
+from mcap.stream_reader import StreamReader
+from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from symrl_msgs.msg import Measurement
 
@@ -74,7 +80,8 @@ def test_killed_mid_recording_gives_a_complete_bag(
 ):
     hopper = make_plant("hopper")
     bag = tmp_path / "bag"
-    plant = start(installed_exe("symrl_plants", "plant_sim"), "plant:=hopper", "publish_clock:=true")
+    plant_exe = installed_exe("symrl_plants", "plant_sim")
+    plant = start(plant_exe, "plant:=hopper", "publish_clock:=true")
     recorder = start(
         installed_exe("symrl_learning", "recorder"),
         f"output:={bag}",
@@ -108,17 +115,18 @@ def test_killed_mid_recording_gives_a_complete_bag(
     heard = {msg.step: msg for msg in listener.received}
     common = [i for i, k in enumerate(m.step) if int(k) in heard]
     assert len(common) >= 500  # the listener heard 750 while both were up
-    np.testing.assert_array_equal(m.y[common], [heard[int(m.step[i])].y for i in common])
-    np.testing.assert_array_equal(
-        m.stamp[common],
-        [heard[int(m.step[i])].header.stamp.sec + heard[int(m.step[i])].header.stamp.nanosec * 1e-9 for i in common],
-    )
+    same = [heard[int(m.step[i])] for i in common]
+    np.testing.assert_array_equal(m.y[common], [msg.y for msg in same])
+    stamps = [msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 for msg in same]
+    np.testing.assert_array_equal(m.stamp[common], stamps)
     assert np.all(np.diff(m.t_recv) >= 0)
     assert f"/measurement: {len(m)}" in out
 
     assert bag_io.read_custom_data(bag) == {"plant": "hopper", "protocol": "free_run"}
     info = bag_io.read_metadata(bag)
-    topics = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in info["topics_with_message_count"]}
+    topics = {
+        t["topic_metadata"]["name"]: t["topic_metadata"] for t in info["topics_with_message_count"]
+    }
     assert set(topics) == {"/measurement", "/clock"}  # nobody published /command
     (offered,) = topics["/measurement"]["offered_qos_profiles"]  # the plant's publisher
     assert offered["reliability"] == "reliable" and offered["durability"] == "volatile"
@@ -127,10 +135,53 @@ def test_killed_mid_recording_gives_a_complete_bag(
     with AnyReader([bag]) as reader:
         conns = [c for c in reader.connections if c.topic == "/clock"]
         assert [c.msgtype for c in conns] == ["rosgraph_msgs/msg/Clock"]
-        clock = [reader.deserialize(d, c.msgtype).clock for c, _, d in reader.messages(connections=conns)]
+        clock = [
+            reader.deserialize(d, c.msgtype).clock
+            for c, _, d in reader.messages(connections=conns)
+        ]
     ticks = np.array([c.sec + c.nanosec * 1e-9 for c in clock]) / hopper.ts
     assert len(ticks) >= 300
     np.testing.assert_allclose(np.diff(ticks), 1.0, atol=1e-6)
+
+
+def test_sigkill_leaves_an_incomplete_bag_with_the_flushed_messages(
+    rclpy_context, spin_until, installed_exe, tmp_path
+):
+    """No clean close: no metadata.yaml (never looks finished), but what was
+    received up to the last flush is on disk and decodes from the stream."""
+    bag = tmp_path / "bag"
+    plant = start(installed_exe("symrl_plants", "plant_sim"), "plant:=hopper")
+    recorder = start(
+        installed_exe("symrl_learning", "recorder"), f"output:={bag}", "flush_period:=0.2"
+    )
+    listener = Listener(rclpy_context)
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(listener)
+    try:
+        assert spin_until(executor, lambda: listener.count_subscribers("/measurement") >= 2, 20.0)
+        n0 = len(listener.received)
+        assert spin_until(executor, lambda: len(listener.received) >= n0 + 500, 20.0)
+        stop(recorder, signal.SIGKILL)
+    finally:
+        stop(recorder, signal.SIGKILL)
+        stop(plant)
+        executor.shutdown()
+    with pytest.raises(bag_io.BagError, match="incomplete"):
+        bag_io.read_measurements(bag)
+    decoders, steps = {}, []
+    with open(bag / "bag.mcap", "rb") as stream:
+        try:
+            for record in StreamReader(stream).records:
+                if isinstance(record, McapSchema):
+                    decoders[record.id] = DecoderFactory().decoder_for("cdr", record)
+                elif isinstance(record, McapChannel):
+                    decoders[("channel", record.id)] = decoders[record.schema_id]
+                elif isinstance(record, McapMessage):
+                    steps.append(decoders[("channel", record.channel_id)](record.data).step)
+        except EndOfFile:  # the file simply stops: no summary, no footer
+            pass
+    assert len(steps) >= 300  # ~1 s at 500 Hz; the last <= 0.2 s may be missing
+    assert np.all(np.diff(steps) == 1)
 
 
 def test_lockstep_plant_waits_for_the_recorder(rclpy_context, spin_until, installed_exe, tmp_path):
