@@ -112,6 +112,7 @@ class Sample:
     sample_ns: int  # sampling instant estimated on the host monotonic clock
     rx_ns: int  # when its bytes were read
     velocity: float | None  # rad/s by finite difference; None for the first sample
+    setpoint_seq: int  # SEQ of the SETPOINT in force at the end of the interval (0xFFFF none)
     lost_before: int  # frames lost on the line just before this one
 
 
@@ -121,6 +122,7 @@ class CommandResult:
     voltage: float = 0.0
     clipped: bool = False
     reason: str = ""
+    seq: int | None = None  # SEQ of the SETPOINT sent: telemetry's setpoint_seq names it once in force
 
 
 @dataclass
@@ -375,8 +377,10 @@ class DriverCore:
         with self._state_lock:
             self._setpoint = gate.voltage
             self.watchdog.feed(self.now())
-        self._send_setpoint(gate.voltage, p.SetpointMode.LATCHED)
-        return CommandResult(True, gate.voltage, gate.clipped)
+        seq = self._send_setpoint(gate.voltage, p.SetpointMode.LATCHED)
+        if seq is None:
+            return CommandResult(False, reason=f"device link lost ({self.lost_reason})")
+        return CommandResult(True, gate.voltage, gate.clipped, seq=seq)
 
     def trip_estop(self, reason: str) -> bool:
         """Latch the e-stop and tell the device at once. True if newly latched."""
@@ -431,20 +435,20 @@ class DriverCore:
         self._ser.write(p.encode_frame(msg_type, seq, payload))
         return seq
 
-    def _send(self, msg_type: int, payload: bytes, pending: _Pending | None = None) -> bool:
+    def _send(self, msg_type: int, payload: bytes, pending: _Pending | None = None) -> int | None:
+        """The frame's SEQ once written; None if the link is down."""
         with self._write_lock:
             if self._ser is None or self.state in (LinkState.CLOSED, LinkState.LOST):
-                return False
+                return None
             try:
-                self._write_frame(msg_type, payload, pending)
-                return True
+                return self._write_frame(msg_type, payload, pending)
             except (serial.SerialException, OSError) as exc:
                 failure = f"write to {self.config.port} failed: {exc}"
         self._lost(failure)
-        return False
+        return None
 
-    def _send_setpoint(self, v: float, mode: int) -> None:
-        self._send(p.MsgType.SETPOINT, p.Setpoint(v, mode).pack())
+    def _send_setpoint(self, v: float, mode: int) -> int | None:
+        return self._send(p.MsgType.SETPOINT, p.Setpoint(v, mode).pack())
 
     def _send_zero(self) -> None:
         self._send_setpoint(0.0, p.SetpointMode.IMMEDIATE)
@@ -462,7 +466,7 @@ class DriverCore:
             pending = _Pending(match)
             self._pending = pending
             try:
-                if not self._send(msg_type, payload, pending):
+                if self._send(msg_type, payload, pending) is None:
                     return None
                 pending.event.wait(timeout)
                 return pending.reply
@@ -626,6 +630,7 @@ class DriverCore:
             sample_ns=sample_ns,
             rx_ns=now,
             velocity=velocity,
+            setpoint_seq=tel.setpoint_seq,
             lost_before=lost,
         )
         self._last_step = tel.sample

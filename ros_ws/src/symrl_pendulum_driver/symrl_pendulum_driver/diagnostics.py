@@ -19,6 +19,8 @@ class DiagnosticsReporter:
         last, self._last = self._last, snap
         if error is not None:
             return ERROR, f"{lifecycle}: {error}"
+        if snap.get("state") == "lost":  # before the node has acted on it
+            return ERROR, f"{lifecycle}: device lost: {snap.get('lost_reason')}"
         if snap.get("fault"):
             return ERROR, "device reports a hardware fault; it applies 0 V"
         if snap.get("estop_latched"):

@@ -148,7 +148,7 @@ class EmulatedDevice:
             reboots=0,
         )
         self.history: deque[dict] = deque(maxlen=512)  # applied-voltage changes
-        self.setpoint_log: deque[dict] = deque(maxlen=512)
+        self.setpoint_log: deque[dict] = deque(maxlen=4096)  # 40 s at two per sample
         self.estop = False
         self._reboot(initial=True)
 

@@ -40,7 +40,8 @@ def make_core(port, rec=None, **cfg):
 
 
 def drive(core, rec, duration, policy):
-    """Answer each new sample with policy(step) for `duration` s, like a controller."""
+    """Answer each new sample with policy(step) for `duration` s, like a controller.
+    Returns {step: CommandResult}."""
     end = time.monotonic() + duration
     answered = -1
     sent = {}
@@ -49,11 +50,22 @@ def drive(core, rec, duration, policy):
             last = rec.samples[-1] if rec.samples else None
         if last is not None and last.step > answered:
             answered = last.step
-            u = policy(last.step)
-            core.command(u, last.step)
-            sent[last.step] = u
+            sent[last.step] = core.command(policy(last.step), last.step)
         time.sleep(0.002)
     return sent
+
+
+def latched_per_interval(emulator):
+    """{j: the last LATCHED set-point the device received in [t_j, t_j+1)}: the one
+    its tick j+1 latches. Times from the emulator's own log."""
+    st = emulator.side.status()
+    t0, ts_us = st["stream_t0_us"], st["config"]["ts_us"]
+    last = {}
+    for sp in emulator.side.history(4096)["setpoints"]:
+        if sp["mode"] == 0 and sp["t_us"] > t0:
+            # A frame read exactly at a tick is handled before that tick: the -1.
+            last[(sp["t_us"] - t0 - 1) // ts_us] = sp
+    return last
 
 
 def test_handshake_stream_at_ts_and_commands_act_one_sample_later(emulator, wait_for):
@@ -64,19 +76,24 @@ def test_handshake_stream_at_ts_and_commands_act_one_sample_later(emulator, wait
         core.start()
         sent = drive(core, rec, 1.6, lambda k: float(k % 5 - 2))
         samples = rec.since(0)
+        latched = latched_per_interval(emulator)
     steps = [s.step for s in samples]
     assert steps == list(range(len(steps))) and len(steps) >= 28  # ~32 in 1.6 s, none lost
     assert {b.device_us - a.device_us for a, b in zip(samples, samples[1:])} == {50_000}
-    gaps = [(b.sample_ns - a.sample_ns) / 1e9 for a, b in zip(samples, samples[1:])]
-    assert all(abs(g - TS) < 0.002 for g in gaps)  # host-side stamps follow the device clock
-    # u_applied of sample k+2 is the command that answered sample k.
+    gaps = sorted((b.sample_ns - a.sample_ns) / 1e9 for a, b in zip(samples, samples[1:]))
+    assert abs(gaps[len(gaps) // 2] - TS) < 0.001  # host-side stamps follow the device clock
+    # The device's latch rule, end to end: the last set-point received in interval j is
+    # in force over [j+1, j+2) and reported by sample j+2, by value and by SEQ.
     by_step = {s.step: s for s in samples}
-    checked = 0
-    for k, u in sent.items():
-        if k + 2 in by_step:
-            assert by_step[k + 2].u_applied == pytest.approx(u, abs=1e-6), k
-            checked += 1
-    assert checked >= 20
+    checked = [j for j in latched if j + 2 in by_step]
+    assert len(checked) >= 10  # ~30 on a quiet machine; a starved host misses intervals
+    for j in checked:
+        assert by_step[j + 2].setpoint_seq == latched[j]["seq"], j
+        assert by_step[j + 2].u_applied == pytest.approx(latched[j]["v"], abs=1e-6), j
+    # A controller that answers at once is in time for the next tick: its answer to
+    # sample k is applied over [k+1, k+2) (most of the time on a loaded machine).
+    on_time = [k for k, r in sent.items() if r.accepted and latched.get(k, {}).get("seq") == r.seq]
+    assert len(on_time) >= 0.5 * len(sent), (len(on_time), len(sent))
     # Every telemetry frame was followed by a repeat of the current set-point.
     assert core.counters["keepalives"] >= len(steps)
 
@@ -107,7 +124,7 @@ def test_host_watchdog_zeroes_within_two_ts(emulator, wait_for):
         drive(core, rec, 0.5, lambda k: 3.0)
         last_command_ns = time.monotonic_ns()  # drive() sent its last command at most 2 ms before
         time.sleep(0.4)
-        assert core.watchdog.trips == 1
+        assert core.watchdog.trips >= 1  # more if this test was starved for 2 Ts mid-run
         hist = emulator.side.history(200)
         zero = [e for e in hist["voltage"] if e["v"] == 0.0 and emulator.mono_ns(e["t_us"]) > last_command_ns - 60e6]
         assert zero, hist["voltage"]

@@ -148,4 +148,7 @@ def test_diagnostics_levels():
     assert rep.report(_snap(fault=True), "active", None)[0] == ERROR
     level, msg = rep.report(_snap(state="lost"), "unconfigured", "device lost: read failed")
     assert level == ERROR and "device lost" in msg
+    level, msg = rep.report(_snap(state="lost", lost_reason="read failed: EIO"), "active", None)
+    assert level == ERROR and "read failed: EIO" in msg
+    assert rep.report(_snap(state="closed"), "unconfigured", None) == (OK, "unconfigured, device closed")
     assert dict(key_values(dict(a=1.23456, b=None, c=3)))["a"] == "1.235"
