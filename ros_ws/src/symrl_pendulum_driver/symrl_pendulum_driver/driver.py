@@ -22,6 +22,7 @@ import faulthandler
 import math
 import os
 import signal
+import sys
 import threading
 
 import rclpy
@@ -303,13 +304,17 @@ class PendulumDriver(LifecycleNode):
         self._core.close()
 
 
-def main(args=None) -> None:
+def main(args=None) -> int:
     # `kill -USR1 <pid>` prints every thread's stack: what an operator needs when a node hangs.
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     rclpy.init(args=args)
     node = None
     try:
-        node = PendulumDriver()
+        try:
+            node = PendulumDriver()
+        except ValueError as exc:  # DriverConfig names the parameter that is wrong
+            print(f"pendulum_driver: invalid parameters: {exc}", file=sys.stderr)
+            return 2
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
@@ -321,7 +326,8 @@ def main(args=None) -> None:
             node.shutdown_safely()
             node.destroy_node()
         rclpy.try_shutdown()
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

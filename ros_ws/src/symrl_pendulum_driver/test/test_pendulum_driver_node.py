@@ -380,3 +380,10 @@ def test_without_autostart_it_waits_for_lifecycle_transitions(make_graph, wait_f
     assert probe.lifecycle() == "unconfigured"
     time.sleep(0.6)
     assert probe.lifecycle() == "unconfigured"  # no autostart: it stays down
+
+
+def test_invalid_parameters_are_named_at_start(pendulum_domain, module_tmp):
+    driver = Driver("/bad", module_tmp, direction=3)
+    assert driver.proc.wait(20) == 2
+    driver.stop()
+    assert "invalid parameters: direction must be +1 or -1, got 3" in driver.log()
