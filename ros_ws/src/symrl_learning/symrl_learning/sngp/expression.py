@@ -289,7 +289,8 @@ def fold_constants(node: Node, memo: dict | None = None) -> Node:
     if isinstance(node, Call):
         args = tuple(fold_constants(a, memo) for a in node.args)
         if all(isinstance(a, Const) for a in args):
-            value = FUNCTIONS[node.name].impl(*(np.array([a.value]) for a in args))[0]
+            clipped = (np.array([min(max(a.value, -LIMIT), LIMIT)]) for a in args)  # as evaluate() sees them
+            value = FUNCTIONS[node.name].impl(*clipped)[0]
             out = Const(float(value))
         elif args != node.args:
             out = Call(node.name, args)

@@ -15,7 +15,7 @@ projected head outputs, updated row by row when a mutation changes a head:
 a generation costs O(changed heads * pool * n) plus an O(n_f^2 * pool)
 selection, never a fresh least-squares solve on n rows.
 
-Numerical guards: a head whose output is huge, or lies (to 1e-10 relative)
+Numerical guards: a head whose output is huge or tiny, or lies (to 1e-10 relative)
 in the fixed span, or is (to ``tol``) a combination of already selected
 features, is never selected, so no feature enters with an absurd weight.
 """
@@ -26,7 +26,10 @@ import math
 
 import numpy as np
 
-FEATURE_MAX_ABS = 1e15  # a head output of larger RMS on the training rows is not a usable feature
+# A head output whose RMS on the training rows is outside [FEATURE_MIN_RMS, FEATURE_MAX_RMS]
+# would need an absurd weight (and its Gram entries could under- or overflow): never a feature.
+FEATURE_MAX_RMS = 1e15
+FEATURE_MIN_RMS = 1e-60
 SPAN_TOL = 1e-20  # squared norm ratio below which a column lies in the fixed span
 DEFAULT_TOL = 1e-10  # relative residual variance a candidate must keep to be selected
 DEFAULT_MIN_GAIN = 1e-12  # a feature must remove this share of the target's variance (after the fixed terms)
@@ -134,7 +137,7 @@ class FeaturePool:
         z = raw - (raw @ self.Q) @ self.QT
         zz = np.einsum("ij,ij->i", z, z)
         rr = np.einsum("ij,ij->i", raw, raw)
-        ok = (zz > SPAN_TOL * rr) & (rr <= FEATURE_MAX_ABS**2)
+        ok = (zz > SPAN_TOL * rr) & (rr <= FEATURE_MAX_RMS**2) & (rr >= FEATURE_MIN_RMS**2)
         if not ok.all():
             z[~ok] = 0.0
         self.Z[idx] = z

@@ -120,11 +120,15 @@ class Population:
         return rng.randrange(self.layout.func_start)
 
     def _random_ltv(self, rng):
+        # c0 + sum c_j x_j over one or two inputs. Gains are spread over four decades
+        # (log-uniform, in units of the inputs' spread) so that some transforms start
+        # steep: a steep affine map under bent_identity or sign is a hinge or a step.
         nv = self.layout.n_vars
         coef = [0.0] * (nv + 1)
-        coef[0] = rng.gauss(0.0, 1.0)
+        gain = 10.0 ** rng.uniform(-1.0, 3.0)
+        coef[0] = rng.gauss(0.0, gain)
         for j in rng.sample(range(nv), k=min(nv, rng.choice((1, 2)))):
-            coef[j + 1] = min(max(rng.gauss(0.0, 1.0) / self._xscale[j], -COEF_LIMIT), COEF_LIMIT)
+            coef[j + 1] = min(max(rng.gauss(0.0, gain) / self._xscale[j], -COEF_LIMIT), COEF_LIMIT)
         return coef
 
     def _init_structure(self, rng, const_range):
@@ -317,7 +321,10 @@ class Population:
             i = rng.randrange(lay.const_start, lay.size)
         k = self.kind[i]
         if k == CONST:
-            self._set_value(i, min(max(self.cval[i] + rng.gauss(0.0, const_sigma), -COEF_LIMIT), COEF_LIMIT))
+            # Noise relative to the value beyond 1, so constants can also move across scales.
+            c = self.cval[i]
+            c += rng.gauss(0.0, const_sigma * max(1.0, abs(c)))
+            self._set_value(i, min(max(c, -COEF_LIMIT), COEF_LIMIT))
         elif k == LTV:
             self._set_value(i, self._mutate_ltv(rng, self.cval[i]))
         elif k == FUNC:
@@ -336,8 +343,10 @@ class Population:
         if j > 0 and coef[j] != 0.0 and rng.random() < 0.2:
             coef[j] = 0.0  # drop the variable from the transform
         else:
-            # Bounded, so that c0 + sum(c_j x_j) stays finite for any |x_j| <= LIMIT.
-            coef[j] = min(max(coef[j] + rng.gauss(0.0, 0.3 * scale), -COEF_LIMIT), COEF_LIMIT)
+            # Bounded, so that c0 + sum(c_j x_j) stays finite for any |x_j| <= LIMIT;
+            # relative beyond the input's scale, so a steep transform can be reached.
+            step = rng.gauss(0.0, 0.3 * max(scale, abs(coef[j])))
+            coef[j] = min(max(coef[j] + step, -COEF_LIMIT), COEF_LIMIT)
         return coef
 
     def _mutate_function_node(self, rng, i) -> bool:

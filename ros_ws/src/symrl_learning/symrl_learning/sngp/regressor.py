@@ -20,12 +20,20 @@ import math
 
 import numpy as np
 
+from .blas import single_threaded_blas
 from .engine import SearchState, derived_random, run_epochs
 from .features import FeaturePool, normalized_weights
 from .functions import HOPPER_SET, resolve_function_set
 from .model import SymbolicExpression
 from .population import Layout, Population
 from .expression import Const, Var, fold_constants
+
+class _Weights:
+    """Already-normalized weights (internal: skips re-normalizing)."""
+
+    def __init__(self, w):
+        self.w = w
+
 
 ABSURD_RATIO = 1e8  # a feature contributing this many times the target's spread is absurd
 
@@ -154,6 +162,10 @@ class SNGPRegressor:
 
     def fit(self, X, y, sample_weight=None, warm_start=None, callback=None) -> "SNGPRegressor":
         """Evolve a model of y from X (n x n_vars); ``callback(state)`` after each epoch."""
+        with single_threaded_blas():
+            return self._fit(X, y, sample_weight, warm_start, callback)
+
+    def _fit(self, X, y, sample_weight, warm_start, callback) -> "SNGPRegressor":
         X = self._check_X(X)
         y = self._check_y(y, X.shape[0])
         w = normalized_weights(X.shape[0], sample_weight)
@@ -209,21 +221,27 @@ class SNGPRegressor:
             raise ValueError(f"variable_names has {len(names)} names for {n_vars} inputs")
         return names
 
-    def _extract(self, state: SearchState, X, y, w):
-        """The model of the current population: exact least squares on its extracted features."""
+    def model_of(self, state: SearchState, X, y, sample_weight=None) -> SymbolicExpression:
+        """The model a search state stands for: exact least squares on its extracted features.
+
+        Usable from a ``fit`` callback to follow progress (costs one small solve).
+        """
+        w = normalized_weights(X.shape[0], sample_weight) if not isinstance(sample_weight, _Weights) else sample_weight.w
         pop = state.pop
         memo: dict = {}
         nodes = [Var(j) for j in state.pool.linear_used] if self.linear_terms else []
         n_linear = len(nodes)
-        seen = {n for n in nodes}
+        seen = set(nodes)
         fold_memo: dict = {}
         for h in state.head_nodes():
             node = fold_constants(pop.to_expression(h, memo), fold_memo)
             if not isinstance(node, Const) and node not in seen:
                 seen.add(node)
                 nodes.append(node)
-        names = self._names(X.shape[1])
-        model = _least_squares(nodes, n_linear, X, y, w, names)
+        return _least_squares(nodes, n_linear, X, y, w, self._names(X.shape[1]))
+
+    def _extract(self, state: SearchState, X, y, w):
+        model = self.model_of(state, X, y, _Weights(w))
         self.model_ = model
         self._set_fitted(model)
         resid = model.predict(X) - y

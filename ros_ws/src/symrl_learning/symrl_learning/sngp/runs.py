@@ -46,7 +46,8 @@ class RunsResult:
     best_index: int
     wall_seconds: float = 0.0
     n_jobs: int = 1
-    info: dict = field(default_factory=dict)
+    traces: list = field(default_factory=list)  # per run: [(seconds, val RMSE) after each epoch]
+    cpu_seconds: np.ndarray | None = None  # CPU time of each run (what a run costs on a shared machine)
 
     @property
     def best(self) -> SNGPRegressor:
@@ -73,14 +74,21 @@ def select_best(val_rmse) -> int:
 
 
 def _one_run(job):
-    index, seed, params, X_train, y_train, X_val, y_val, w_train, w_val, keep_state = job
-    t0 = time.perf_counter()
+    index, seed, params, X_train, y_train, X_val, y_val, w_train, w_val, keep_state, trace = job
+    t0, c0 = time.perf_counter(), time.process_time()
     model = SNGPRegressor(**params).set_params(random_state=seed)
-    model.fit(X_train, y_train, sample_weight=w_train)
+    steps: list = []
+
+    def follow(state):
+        # (seconds so far, validation RMSE of the model this state stands for)
+        now = model.model_of(state, X_train, y_train, w_train)
+        steps.append((time.perf_counter() - t0, rmse(now.predict(X_val), y_val, w_val)))
+
+    model.fit(X_train, y_train, sample_weight=w_train, callback=follow if trace else None)
     val = rmse(model.predict(X_val), y_val, w_val)
     if not keep_state:
         model.drop_state()
-    return index, model, model.train_rmse_, val, time.perf_counter() - t0
+    return index, model, model.train_rmse_, val, time.perf_counter() - t0, steps, time.process_time() - c0
 
 
 def _print_progress(p: dict):
@@ -91,13 +99,16 @@ def _print_progress(p: dict):
 
 
 def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, progress=None,
-             sample_weight=None, val_sample_weight=None, keep_state=False, **params) -> RunsResult:
+             sample_weight=None, val_sample_weight=None, keep_state=False, trace=False,
+             **params) -> RunsResult:
     """n_runs independent fits with derived seeds; all kept, best on validation RMSE.
 
     params are SNGPRegressor parameters (random_state is set per run).
     progress: None, True (a line on stderr per finished run) or a callable
     taking a dict with done, total, best_val_rmse, elapsed_s, eta_s.
     n_jobs: worker processes (-1: all CPUs); results do not depend on it.
+    keep_state: keep each run's population (memory: nodes x rows floats per run).
+    trace: record (seconds, validation RMSE) after every epoch of every run, in ``traces``.
     """
     if n_runs < 1:
         raise ValueError("n_runs must be >= 1")
@@ -109,7 +120,7 @@ def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, progre
     seeds = run_seeds(seed, n_runs)
     X_train = np.asarray(X_train, dtype=float)
     X_val = np.asarray(X_val, dtype=float)
-    jobs = [(i, s, params, X_train, y_train, X_val, y_val, sample_weight, val_sample_weight, keep_state)
+    jobs = [(i, s, params, X_train, y_train, X_val, y_val, sample_weight, val_sample_weight, keep_state, trace)
             for i, s in enumerate(seeds)]
     if n_jobs is None or n_jobs == 0:
         n_jobs = 1
@@ -148,4 +159,6 @@ def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, progre
     val = np.array([r[3] for r in results], dtype=float)
     secs = np.array([r[4] for r in results], dtype=float)
     return RunsResult(models, seeds, train, val, secs, select_best(val),
-                      wall_seconds=time.perf_counter() - t0, n_jobs=n_jobs)
+                      wall_seconds=time.perf_counter() - t0, n_jobs=n_jobs,
+                      traces=[r[5] for r in results] if trace else [],
+                      cpu_seconds=np.array([r[6] for r in results], dtype=float))

@@ -1,0 +1,328 @@
+#!/usr/bin/env python3
+"""Table I of the paper, reproduced: SNGP process models of the arm and the hopper.
+
+Regenerates the paper's data sets from the plant dynamics (symrl_plants):
+  arm     1900 rows: 600 under a random input every step, 600 under a random input
+          held 20 steps, 14 free runs (u = 0) of 50 rows from alpha0 = i*pi/8
+          (i = 1..15, i != 8); xi = [alpha_k, alpha_{k-1}, u_{k-1}], input u_k,
+          target alpha_{k+1}; F = {* + - sin cos sign}.
+  hopper  3 x 5000 rows (random input every step, random input held 100 steps,
+          heuristic (13)), a random 3000 of them; xi = [y1_k, y1_{k-1}, y2_k, y2_{k-1}],
+          input u_k, targets y1_{k+1} and y2_{k+1}; F = {* + - square cube bent_identity}.
+Both split 2:1 at random into training and validation rows. Regressors start
+from real past samples only (no padded first lag).
+
+Prints best and median validation RMSE over the runs beside the paper's, the
+time per run and the core-minutes of the whole protocol beside the paper's 10
+min per run; with --peers also pyoperon, pysindy (a library of the same
+functions) and plain least squares on the same rows, with each peer's RMSE,
+time, and the ratio of SNGP's time-to-that-RMSE to the peer's time.
+
+  python scripts/bench_sngp.py                       # paper settings: 30 runs x 30000 generations
+  python scripts/bench_sngp.py --runs 4 --generations 3000 --jobs 2 --peers
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+for pkg in ("symrl_learning", "symrl_plants"):
+    path = os.path.join(HERE, "..", "ros_ws", "src", pkg)
+    if path not in sys.path:
+        sys.path.insert(0, os.path.abspath(path))
+
+import numpy as np  # noqa: E402
+
+from symrl_learning.sngp import ARM_SET, HOPPER_SET, fit_runs, rmse  # noqa: E402
+from symrl_plants.dynamics import make_plant  # noqa: E402
+from symrl_plants.heuristics import hopper_heuristic  # noqa: E402
+
+PAPER = {  # best / median validation RMSE of Table I's experiments (section III)
+    "arm": (4.43e-3, 1.02e-2),
+    "hopper_y1": (2.30e-6, 2.40e-6),
+    "hopper_y2": (5.55e-6, 1.11e-4),
+}
+PAPER_MIN_PER_RUN = 10.0
+
+
+# ----------------------------------------------------------------- data
+
+
+def narx_rows(outputs: np.ndarray, inputs: np.ndarray, ny: int, nu: int):
+    """Rows [xi_k, u_k] -> y_{k+1} of one episode, from real past samples only.
+
+    outputs: (N+1, n_out) samples y_0..y_N; inputs: (N,) u_0..u_{N-1}.
+    """
+    first = max(ny, nu) - 1
+    X, Y = [], []
+    for k in range(first, len(inputs)):
+        xi = [outputs[k - j, o] for o in range(outputs.shape[1]) for j in range(ny)]
+        xi += [inputs[k - j] for j in range(1, nu)]
+        X.append(xi + [inputs[k]])
+        Y.append(outputs[k + 1])
+    return np.array(X), np.array(Y)
+
+
+def arm_data(rng):
+    plant = make_plant("arm")
+    levels = np.asarray(plant.actions)
+
+    def episode(x0, u):
+        states = plant.simulate(x0, u)
+        return narx_rows(states[:, [0]], np.asarray(u, dtype=float), ny=2, nu=2)
+
+    parts = [episode([0.0, 0.0], rng.choice(levels, size=601)),
+             episode([0.0, 0.0], np.repeat(rng.choice(levels, size=31), 20)[:601])]
+    parts += [episode([i * math.pi / 8, 0.0], np.zeros(51)) for i in range(1, 16) if i != 8]
+    X = np.vstack([p[0] for p in parts])
+    Y = np.vstack([p[1] for p in parts])
+    assert X.shape == (1900, 4), X.shape
+    return X, Y[:, 0]
+
+
+def hopper_data(rng, n_rows=3000):
+    plant = make_plant("hopper")
+    levels = np.asarray(plant.actions)
+    x0 = np.array(plant.default_state)
+    N = 5001  # 5000 rows per part once the first sample (no y_{k-1}) is dropped
+
+    def run_open(u):
+        states = plant.simulate(x0, u)
+        return states[:, [0, 2]], np.asarray(u, dtype=float)
+
+    def run_heuristic():
+        x, ys, us = x0.copy(), [plant.output(x0)], []
+        for k in range(N):
+            y1 = ys[-1][0]
+            u = hopper_heuristic(y1, ys[-2][0]) if k > 0 else 0.0
+            x = plant.step(x, u)
+            ys.append(plant.output(x))
+            us.append(u)
+        return np.array(ys), np.array(us)
+
+    parts = [run_open(rng.choice(levels, size=N)),
+             run_open(np.repeat(rng.choice(levels, size=N // 100 + 1), 100)[:N]),
+             run_heuristic()]
+    rows = [narx_rows(y, u, ny=2, nu=1) for y, u in parts]
+    X = np.vstack([r[0] for r in rows])
+    Y = np.vstack([r[1] for r in rows])
+    # u_{k-1} of each row, not a regressor of the paper: kept aside for the floor analysis.
+    u_prev = np.concatenate([u[:-1] for _, u in parts])
+    assert X.shape == (15000, 5) and u_prev.shape == (15000,), (X.shape, u_prev.shape)
+    pick = np.sort(rng.choice(len(X), size=n_rows, replace=False))
+    return np.column_stack([X, u_prev])[pick], Y[pick]
+
+
+def split(X, Y, rng):
+    perm = rng.permutation(len(X))
+    n_train = math.ceil(2 * len(X) / 3)
+    return X[perm[:n_train]], Y[perm[:n_train]], X[perm[n_train:]], Y[perm[n_train:]]
+
+
+def problems(seed: int):
+    rng = np.random.default_rng(seed)
+    Xa, ya = arm_data(rng)
+    arm = split(Xa, ya, rng)
+    Xh, Yh = hopper_data(rng)
+    Xt, Yt, Xv, Yv = split(Xh, Yh, rng)
+    hop = ["y1[k]", "y1[k-1]", "y2[k]", "y2[k-1]", "u[k]"]
+    aside = {"u_prev": (Xt[:, 5], Xv[:, 5])}
+    Xt, Xv = Xt[:, :5], Xv[:, :5]
+    return {
+        "arm": (arm, ARM_SET, ["alpha[k]", "alpha[k-1]", "u[k-1]", "u[k]"], {}),
+        "hopper_y1": ((Xt, Yt[:, 0], Xv, Yv[:, 0]), HOPPER_SET, hop, aside),
+        "hopper_y2": ((Xt, Yt[:, 1], Xv, Yv[:, 1]), HOPPER_SET, hop, aside),
+    }
+
+
+# ---------------------------------------------------------------- peers
+
+
+def least_squares_peer(Xt, yt, Xv, yv, basis=None):
+    t0 = time.perf_counter()
+    B = (lambda X: np.column_stack([np.ones(len(X)), X])) if basis is None else basis
+    Bt = B(Xt)
+    scale = np.linalg.norm(Bt, axis=0)
+    scale[scale == 0] = 1.0  # column scaling: the polynomial bases are badly conditioned
+    coef, *_ = np.linalg.lstsq(Bt / scale, yt, rcond=None)
+    return rmse((B(Xv) / scale) @ coef, yv), time.perf_counter() - t0
+
+
+def poly_basis(X, degree):
+    """All monomials of the columns of X up to degree (with the constant)."""
+    from itertools import combinations_with_replacement
+
+    cols = [np.ones(len(X))]
+    for d in range(1, degree + 1):
+        cols += [np.prod(X[:, c], axis=1) for c in combinations_with_replacement(range(X.shape[1]), d)]
+    return np.column_stack(cols)
+
+
+def floors(name, Xt, yt, Xv, yv, aside):
+    """Least-squares references on the same rows: what a basis, or an input, is worth."""
+    out = {"least_squares_raw": least_squares_peer(Xt, yt, Xv, yv)[0]}
+    if name == "arm":
+        out["least_squares_physics_basis"] = least_squares_peer(Xt, yt, Xv, yv, arm_physics_basis)[0]
+        return out
+    out["least_squares_poly3"] = least_squares_peer(Xt, yt, Xv, yv, lambda X: poly_basis(X, 3))[0]
+    ut, uv = aside["u_prev"]
+    # The same rows with u_{k-1} added (not in the paper's regressor): what that input is worth.
+    out["least_squares_poly2_with_u_k-1"] = least_squares_peer(
+        np.column_stack([Xt, ut]), yt, np.column_stack([Xv, uv]), yv, lambda X: poly_basis(X, 2))[0]
+    if name == "hopper_y2":
+        def hinge(X):  # max(0, extrapolated foot height): the ground contact
+            return np.column_stack([poly_basis(X, 3), np.maximum(0.0, 2 * X[:, 2] - X[:, 3])[:, None]
+                                    * poly_basis(X, 1)])
+        out["least_squares_poly3_plus_hinge"] = least_squares_peer(Xt, yt, Xv, yv, hinge)[0]
+    return out
+
+
+def arm_physics_basis(X):
+    """The arm's one-step map is smooth in these (sin of the angle, sign of the speed)."""
+    a, a1, u1, u = X.T
+    return np.column_stack([np.ones(len(X)), a, a1, u1, u, np.sin(a), np.sin(a1), np.sign(a - a1)])
+
+
+def pysindy_peer(name, Xt, yt, Xv, yv):
+    import pysindy as ps
+
+    t0 = time.perf_counter()
+    if name == "arm":
+        lib = ps.PolynomialLibrary(degree=2) + ps.FourierLibrary(n_frequencies=1) + ps.CustomLibrary(
+            library_functions=[lambda x, z: np.sign(x - z)], function_names=[lambda x, z: f"sign({x}-{z})"])
+    else:
+        lib = ps.PolynomialLibrary(degree=3) + ps.CustomLibrary(
+            library_functions=[lambda x: (np.sqrt(x * x + 1) - 1) / 2 + x], function_names=[lambda x: f"bent({x})"])
+    lib.fit(Xt)
+    Ft, Fv = lib.transform(Xt), lib.transform(Xv)
+    best = (math.inf, None)
+    for threshold in (0.0, 1e-6, 1e-4, 1e-3, 1e-2):
+        opt = ps.STLSQ(threshold=threshold, alpha=1e-12, normalize_columns=True)
+        opt.fit(Ft, yt)
+        pred = Fv @ opt.coef_.ravel() + (opt.intercept_ if np.ndim(opt.intercept_) == 0 else opt.intercept_[0])
+        r = rmse(pred, yv)
+        best = min(best, (r, threshold), key=lambda t: t[0])
+    return best[0], time.perf_counter() - t0
+
+
+def operon_peer(name, Xt, yt, Xv, yv, seconds, seed):
+    from pyoperon.sklearn import SymbolicRegressor
+
+    symbols = "add,sub,mul,sin,cos,constant,variable" if name == "arm" else "add,sub,mul,square,constant,variable"
+    t0 = time.perf_counter()
+    reg = SymbolicRegressor(allowed_symbols=symbols, max_length=50, max_depth=7, population_size=500,
+                            generations=10**9, max_evaluations=10**12, max_time=int(seconds), n_threads=1,
+                            random_state=seed, optimizer_iterations=10)
+    reg.fit(Xt, yt)
+    return rmse(reg.predict(Xv), yv), time.perf_counter() - t0
+
+
+def time_to_reach(traces, target):
+    """Per run, seconds until its validation RMSE first got to target (inf if never)."""
+    out = []
+    for steps in traces:
+        hit = [t for t, r in steps if r <= target]
+        out.append(hit[0] if hit else math.inf)
+    return np.array(out)
+
+
+# ----------------------------------------------------------------- main
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--problems", default="arm,hopper_y1,hopper_y2")
+    ap.add_argument("--runs", type=int, default=30)
+    ap.add_argument("--generations", type=int, default=30000, help="generations per climb (paper: 30000)")
+    ap.add_argument("--epoch-length", type=int, default=1000)
+    ap.add_argument("--threads", type=int, default=2, help="climbs per epoch (authors: 2)")
+    ap.add_argument("--population", type=int, default=500)
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes (results do not depend on it)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the runs")
+    ap.add_argument("--data-seed", type=int, default=2019)
+    ap.add_argument("--peers", action="store_true", help="also run pyoperon, pysindy and least squares")
+    ap.add_argument("--peer-seconds", type=float, default=120.0, help="Operon time budget per run")
+    ap.add_argument("--peer-runs", type=int, default=1, help="Operon runs per problem")
+    ap.add_argument("--out", help="write all figures as JSON here")
+    args = ap.parse_args(argv)
+
+    t_data = time.perf_counter()
+    probs = problems(args.data_seed)
+    print(f"data built in {time.perf_counter() - t_data:.1f}s "
+          f"(arm {len(probs['arm'][0][0])}+{len(probs['arm'][0][2])} rows, "
+          f"hopper {len(probs['hopper_y1'][0][0])}+{len(probs['hopper_y1'][0][2])} rows)", flush=True)
+    results = {"settings": vars(args), "problems": {}}
+    for name in args.problems.split(","):
+        (Xt, yt, Xv, yv), fset, names, aside = probs[name]
+        params = dict(population_size=args.population, n_generations=args.generations,
+                      epoch_length=args.epoch_length, n_threads=args.threads, function_set=fset,
+                      variable_names=names)
+        print(f"\n== {name}: {args.runs} runs, {args.generations} generations x {args.threads} climbs, "
+              f"{len(Xt)} training rows", flush=True)
+        runs = fit_runs(Xt, yt, Xv, yv, n_runs=args.runs, seed=args.seed, n_jobs=args.jobs, progress=True,
+                        trace=args.peers, **params)
+        res = {
+            "best_val_rmse": runs.best_val_rmse, "median_val_rmse": runs.median_val_rmse,
+            "val_rmse": runs.run_rmses, "train_rmse": [float(v) for v in runs.train_rmse],
+            "seconds_per_run": [float(s) for s in runs.seconds], "wall_seconds": runs.wall_seconds,
+            "cpu_seconds_per_run": [float(s) for s in runs.cpu_seconds],
+            "core_minutes": float(np.sum(runs.cpu_seconds) / 60.0), "best_expression": runs.best.expression_,
+            "best_complexity": runs.best.complexity_, "paper": PAPER[name],
+        }
+        print(f"best model ({runs.best.complexity_} nodes): {runs.best.expression_}", flush=True)
+        ls_r, ls_t = least_squares_peer(Xt, yt, Xv, yv)
+        res["floors"] = floors(name, Xt, yt, Xv, yv, aside)
+        if args.peers:
+            peers = {"least squares": (ls_r, ls_t)}
+            try:
+                peers["pysindy"] = pysindy_peer(name, Xt, yt, Xv, yv)
+            except ImportError:
+                print("pysindy not installed (pip install -r requirements-peers.txt)", flush=True)
+            try:
+                for r in range(args.peer_runs):
+                    peers[f"operon#{r}"] = operon_peer(name, Xt, yt, Xv, yv, args.peer_seconds, args.seed + r)
+            except ImportError:
+                print("pyoperon not installed (pip install -r requirements-peers.txt)", flush=True)
+            res["peers"] = {}
+            for peer, (r, t) in peers.items():
+                reach = time_to_reach(runs.traces, r)
+                med = float(np.median(reach))
+                res["peers"][peer] = {"val_rmse": r, "seconds": t, "sngp_median_seconds_to_reach": med,
+                                      "sngp_runs_reaching": int(np.sum(np.isfinite(reach))),
+                                      "time_ratio": med / t if t > 0 else math.inf}
+        results["problems"][name] = res
+    print_table(results)
+    if args.out:
+        with open(args.out, "w") as f:
+            json.dump(results, f, indent=1)
+    return results
+
+
+def print_table(results):
+    print("\nTable I reproduced (validation RMSE; paper in parentheses)")
+    print(f"{'problem':10s} {'best':>20s} {'median':>20s} {'cpu s/run':>9s} {'core-min':>9s} {'paper core-min':>15s}"
+          f" {'LS raw':>9s}")
+    n_runs = results["settings"]["runs"]
+    for name, r in results["problems"].items():
+        pb, pm = r["paper"]
+        print(f"{name:10s} {r['best_val_rmse']:9.3e} ({pb:8.2e}) {r['median_val_rmse']:9.3e} ({pm:8.2e})"
+              f" {np.mean(r['cpu_seconds_per_run']):9.1f} {r['core_minutes']:9.2f} {PAPER_MIN_PER_RUN * n_runs:15.0f}"
+              f" {r['floors']['least_squares_raw']:9.2e}")
+    print("\nLeast-squares references on the same rows (validation RMSE)")
+    for name, r in results["problems"].items():
+        print(f"  {name:10s} " + ", ".join(f"{k} {v:.3e}" for k, v in r["floors"].items()))
+    for name, r in results["problems"].items():
+        for peer, p in r.get("peers", {}).items():
+            print(f"  peer {peer:14s} {name:10s} val RMSE {p['val_rmse']:9.3e} in {p['seconds']:7.2f}s;"
+                  f" SNGP median time to that RMSE {p['sngp_median_seconds_to_reach']:7.2f}s"
+                  f" ({p['sngp_runs_reaching']} runs reach it), ratio {p['time_ratio']:.3g}")
+
+
+if __name__ == "__main__":
+    main()
