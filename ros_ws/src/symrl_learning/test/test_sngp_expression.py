@@ -128,3 +128,11 @@ def test_sympy_form_matches_numeric_form():
     f = sympy.lambdify(syms, to_sympy(tree, syms), "numpy")
     X = np.random.default_rng(1).normal(size=(20, 3))
     np.testing.assert_allclose(f(X[:, 0], X[:, 1], X[:, 2]), evaluate(tree, X), rtol=1e-12)
+
+
+def test_signed_zero_constants_stay_distinct():
+    text = "((x0 * -0.0) + (x0 * 0.0))"
+    tree = parse(text, n_vars=1)
+    assert to_text(tree) == text
+    out = evaluate(tree.args[0], np.array([[2.0]]))
+    assert np.signbit(out[0])  # 2 * -0.0 is -0.0: the sign survives the round trip

@@ -38,11 +38,14 @@ class ExpressionError(ValueError):
 
 @dataclass(frozen=True, eq=True)
 class Const:
-    value: float
+    value: float = field(compare=False)
+    # Equality by bits, not by float ==: -0.0 and 0.0 stay distinct constants.
+    bits: str = field(init=False, repr=False, default="")
 
     def __post_init__(self):
         if not math.isfinite(self.value):
             raise ExpressionError(f"constant {self.value!r} is not finite")
+        object.__setattr__(self, "bits", float(self.value).hex())
 
 
 @dataclass(frozen=True, eq=True)
