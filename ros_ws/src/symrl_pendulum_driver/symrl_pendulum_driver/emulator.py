@@ -66,7 +66,10 @@ class EmulatorParams:
     encoder_zero: int = 0  # raw count when the link hangs down (alpha = 0)
     encoder_direction: int = 1  # +1: counts grow with alpha; -1: they fall
     noise_rad: float = 0.001  # std of the angle noise before quantisation
-    delay_samples: int = 1  # latched set-points act this many ticks after arrival's interval
+    # Latched set-points act this many ticks after the interval they arrived in. 0 is an
+    # emulator-only mode outside the protocol: they act at the next 5 ms loop tick, as if
+    # the rig had no actuation delay (to study what the delay costs a controller).
+    delay_samples: int = 1
     loop_us: int = 5000  # firmware control-loop period
     pwm_levels: int = 255  # duty steps per polarity: voltage step = v_max / pwm_levels
     v_max: float = 5.0  # supply of the H-bridge
@@ -85,10 +88,8 @@ class EmulatorParams:
             raise ValueError(f"encoder_direction must be +1 or -1, got {self.encoder_direction}")
         if self.counts_per_rev <= 0:
             raise ValueError(f"counts_per_rev must be positive, got {self.counts_per_rev}")
-        if self.delay_samples < 1:
-            raise ValueError(
-                f"delay_samples must be >= 1 (a set-point is latched at a tick), got {self.delay_samples}"
-            )
+        if self.delay_samples < 0:
+            raise ValueError(f"delay_samples must be >= 0, got {self.delay_samples}")
         if self.loop_us <= 0 or self.ts_us % self.loop_us:
             raise ValueError(f"ts_us={self.ts_us} must be a positive multiple of loop_us={self.loop_us}")
         if self.pwm_levels < 1 or not self.v_max > 0:
@@ -422,7 +423,7 @@ class EmulatedDevice:
         if self.estop or self.fault:
             return  # fed the watchdog, but nothing is applied while latched
         cmd = Command(voltage, frame.seq)
-        if sp.mode & p.SetpointMode.IMMEDIATE:
+        if sp.mode & p.SetpointMode.IMMEDIATE or self.params.delay_samples == 0:
             self._pipe.clear()
             self._latched = None
             self.cmd = cmd
@@ -765,7 +766,13 @@ def build_arg_parser() -> argparse.ArgumentParser:
     ap.add_argument("--encoder-zero", type=int, default=d.encoder_zero, help="raw count with the link hanging down")
     ap.add_argument("--encoder-direction", type=int, default=d.encoder_direction, choices=(1, -1))
     ap.add_argument("--noise-rad", type=float, default=d.noise_rad, help="angle noise std before quantisation")
-    ap.add_argument("--delay-samples", type=int, default=d.delay_samples, help="ticks from a set-point's interval to its application")
+    ap.add_argument(
+        "--delay-samples",
+        type=int,
+        default=d.delay_samples,
+        help="sample ticks from a set-point's interval to its application (1: the protocol's latch; "
+        "0: emulator-only, act on arrival, no actuation delay)",
+    )
     ap.add_argument("--loop-us", type=int, default=d.loop_us, help="firmware control-loop period")
     ap.add_argument("--pwm-levels", type=int, default=d.pwm_levels)
     ap.add_argument("--v-max", type=float, default=d.v_max)

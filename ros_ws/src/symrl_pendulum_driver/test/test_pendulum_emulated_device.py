@@ -134,6 +134,17 @@ def test_delay_samples_two():
     assert u[3:7] == pytest.approx([1.0, 2.0, 3.0, 4.0], abs=0.02)
 
 
+def test_delay_samples_zero_acts_on_arrival():
+    h = Host(delay_samples=0)
+    h.start()
+    t0 = h.t
+    h.send(p.MsgType.SETPOINT, p.Setpoint(2.0).pack(), at=t0 + TS + 2_000)  # answers sample 1
+    h.run_until(t0 + 3 * TS)
+    u = {t.sample: t.u_applied for t in h.telemetry()}
+    assert u[2] == pytest.approx(2.0 * 45 / 50, abs=1e-6)  # on from the 5 ms tick after arrival
+    assert u[3] == pytest.approx(2.0, abs=1e-6)
+
+
 def test_voltage_quantised_and_clipped_with_limit_flag():
     h = Host()
     h.start(p.Config(TS, 2 * TS, -3.0, 3.0))
@@ -321,7 +332,7 @@ def test_hello_restarts_the_session():
 
 def test_params_are_checked():
     with pytest.raises(ValueError, match="delay_samples"):
-        EmulatedDevice(EmulatorParams(delay_samples=0))
+        EmulatedDevice(EmulatorParams(delay_samples=-1))
     with pytest.raises(ValueError, match="encoder_direction"):
         EmulatedDevice(EmulatorParams(encoder_direction=2))
     with pytest.raises(ValueError, match="multiple of loop_us"):
