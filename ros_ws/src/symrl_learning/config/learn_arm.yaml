@@ -24,6 +24,12 @@ value:                       # Table II, section III-B3
   n_runs: 30
   n_iterations: 200
   gamma: 0.99
+  # Not in the paper: value iteration uses the training samples with both
+  # angle lags in [-pi, 3pi] (the paper: all of them). Held inputs spin the arm
+  # up to ~150 rad in the data, where the quadratic reward reaches -2e4 and
+  # dominates the least-squares fit of V; measured here, this restriction took
+  # the selected policy from 2-12 to 16 of 16 starts reached.
+  domain: {alpha: [-3.141592653589793, 9.42477796076938]}
 actions: [-5, -4, -3, -2, -1, 0, 1, 2, 3, 4, 5]
 reward: {type: quadratic_tracking, output: alpha, reference: 0.7853981633974483}   # eq. 15
 selection:                   # simulate every V on the symbolic model from these starts, at rest

@@ -25,6 +25,7 @@ value:                       # Table II, section III-B3
   n_runs: 30
   n_iterations: 200
   gamma: 0.99
+  domain: {alpha: [-3.141592653589793, 9.42477796076938]}   # as for the arm (learn_arm.yaml)
 actions: [-5, -4, -3, -2, -1, 0, 1, 2, 3, 4, 5]
 reward: {type: quadratic_tracking, output: alpha, reference: 0.7853981633974483}   # eq. 15
 selection:                   # 16 initial angles evenly around the circle, at rest

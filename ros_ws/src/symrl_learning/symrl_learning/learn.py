@@ -35,7 +35,7 @@ import numpy as np
 from symrl_learning.artifacts import ArtifactError, ModelLayout, SymbolicModel, save_model, write_json_atomic
 from symrl_learning.bag_io import BagError, read_custom_data, read_measurements
 from symrl_learning.greedy import GreedyPolicy, simulate_on_model
-from symrl_learning.learn_config import ConfigError, LearnConfig, SearchSettings, load_config
+from symrl_learning.learn_config import ConfigError, LearnConfig, SearchSettings, load_config, value_rows
 from symrl_learning.narx import NarxData, NarxError, build_dataset, split_episodes
 from symrl_learning.policy_file import policy_from_dict, policy_to_dict, save_policy
 from symrl_learning.progress import Progress, fmt_duration
@@ -309,12 +309,23 @@ def summary_markdown(s: dict) -> str:
               f"{sel['n_value_functions']} |", "",
               f"Selected: run {sel['run']}, iteration {sel['iteration']}.", ""]
     if s.get("physical_check"):
-        lines += ["## Selected policy on the physical model", "",
-                  "| initial state | settle time [s] | steady-state error | cumulative reward | ok |", "|---|---|---|---|---|"]
+        hopper = s["plant"] == "hopper"
+        lines += ["## Selected policy on the physical model", ""]
+        if hopper:
+            lines += ["| initial state | keeps hopping | cumulative reward | eq. (13) heuristic's reward |",
+                      "|---|---|---|---|"]
+        else:
+            lines += ["| initial state | reach & stay [s] | steady-state error | cumulative reward | ok |",
+                      "|---|---|---|---|---|"]
         for r in s["physical_check"]:
-            st = "never" if r["settle_time"] is None else f"{r['settle_time']:.2f}"
-            lines.append(f"| {np.round(r['initial_state'], 3).tolist()} | {st} | {r['steady_state_error']:.3g} | "
-                         f"{r['cumulative_reward']:.4g} | {'yes' if r['reached'] else 'NO'} |")
+            x0 = np.round(r["initial_state"], 3).tolist()
+            if hopper:
+                lines.append(f"| {x0} | {'yes' if r['reached'] else 'NO'} | {r['cumulative_reward']:.4g} | "
+                             f"{r['heuristic_reward']:.4g} |")
+            else:
+                st = "never" if r["settle_time"] is None else f"{r['settle_time']:.2f}"
+                lines.append(f"| {x0} | {st} | {r['steady_state_error']:.3g} | {r['cumulative_reward']:.4g} | "
+                             f"{'yes' if r['reached'] else 'NO'} |")
         ok = sum(r["reached"] for r in s["physical_check"])
         lines += ["", f"{ok} of {len(s['physical_check'])} starts ok.", ""]
     return "\n".join(lines) + "\n"
@@ -341,7 +352,13 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1) -> dict:
     model.provenance = provenance
     save_model(partial / "model.json", model)
 
-    results = run_value_iteration(cfg, model, train.xi, jobs)
+    keep = value_rows(cfg, train.xi)
+    if keep.sum() < cfg.min_rows:
+        raise LearnError(f"{int(keep.sum())} training rows lie in value.domain {cfg.value_domain}; "
+                         f"at least {cfg.min_rows} needed ({cfg.source})")
+    log(f"value iteration on {int(keep.sum())} of {len(keep)} training rows"
+        + (f" (value.domain {cfg.value_domain})" if cfg.value_domain else ""))
+    results = run_value_iteration(cfg, model, train.xi[keep], jobs)
     table = [(r, j, score, vdict) for r in sorted(results) for (j, score, vdict) in results[r]]
     rewards = np.array([t[2] for t in table])
     order = sorted(range(len(table)), key=lambda i: (-table[i][2], table[i][0], table[i][1]))
@@ -383,6 +400,7 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1) -> dict:
                       "runs": len(m["run_rmses"]), "run_rmses": m["run_rmses"],
                       "expression": model.models[o].expression_} for o, m in metrics.items()},
         "selection": selection,
+        "value_iteration_rows": int(keep.sum()),
         "paper": PAPER.get(cfg.plant),
     }
     (partial / "report").mkdir(exist_ok=True)

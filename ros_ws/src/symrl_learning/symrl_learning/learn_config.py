@@ -1,7 +1,8 @@
 """The learner's configuration file (format symrl.learn/1). No ROS.
 
 A config names the NARX layout, the SNGP settings of the process model and of
-value iteration, the action set, the reward (data), the selection starts and
+value iteration (with an optional ``value.domain``: the output range whose
+samples value iteration uses), the action set, the reward (data), the selection starts and
 the physical check; ``presets`` hold named overrides (e.g. ``small``) merged
 over the top level. Every field is checked here, so a bad config is refused
 before any work starts, with the file and the field in the message.
@@ -61,6 +62,7 @@ class LearnConfig:
     check_states: tuple[tuple[float, ...], ...]
     check_duration_s: float
     check_tolerance: float
+    value_domain: dict  # output -> (lo, hi): V-iteration rows have every lag of it inside
     preset: str | None
     raw: dict  # the merged document, for provenance
 
@@ -129,6 +131,36 @@ def _search(doc: dict, where: str, value_iteration: bool) -> SearchSettings:
     )
 
 
+def _domain(doc, layout: NarxLayout, where: str) -> dict:
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{where}: must map output names to [low, high], got {doc!r}")
+    out = {}
+    for name, bounds in doc.items():
+        if name not in layout.outputs:
+            raise ConfigError(f"{where}: {name!r} is not an output {list(layout.outputs)}")
+        try:
+            lo, hi = (float(b) for b in bounds)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{where}.{name}: must be [low, high], got {bounds!r}") from None
+        if not lo < hi:
+            raise ConfigError(f"{where}.{name}: low must be below high, got [{lo}, {hi}]")
+        out[name] = (lo, hi)
+    return out
+
+
+def value_rows(cfg: "LearnConfig", xi) -> "np.ndarray":
+    """Which regressors enter value iteration: all lags of each bounded output inside its domain."""
+    import numpy as np
+
+    keep = np.ones(len(xi), dtype=bool)
+    lay = cfg.layout
+    for name, (lo, hi) in cfg.value_domain.items():
+        c = lay.outputs.index(name) * lay.ny
+        lags = xi[:, c : c + lay.ny]
+        keep &= np.all((lags >= lo) & (lags <= hi), axis=1)
+    return keep
+
+
 def parse_config(doc: dict, source: str, preset: str | None = None) -> LearnConfig:
     if not isinstance(doc, dict):
         raise ConfigError(f"{source}: expected a mapping at the top level")
@@ -155,6 +187,7 @@ def parse_config(doc: dict, source: str, preset: str | None = None) -> LearnConf
     split = doc.get("split", {}) or {}
     sel = _get(doc, "selection", source)
     check = doc.get("physical_check") or {}
+    domain = _domain(_get(doc, "value", source).get("domain") or {}, layout, f"{source}.value.domain")
     subsample = doc.get("subsample")
     if subsample is not None:
         subsample = _int(doc, "subsample", source, 10)
@@ -179,6 +212,7 @@ def parse_config(doc: dict, source: str, preset: str | None = None) -> LearnConf
         check_states=tuple(tuple(float(v) for v in s) for s in check.get("initial_states", [])),
         check_duration_s=float(check.get("duration_s", 5.0)),
         check_tolerance=float(check.get("tolerance", 0.1)),
+        value_domain=domain,
         preset=preset,
         raw=doc,
     )

@@ -68,19 +68,33 @@ def bellman_targets(tr: Transitions, v_next: np.ndarray, gamma: float) -> np.nda
     return q.max(axis=1)
 
 
+def value_bounds(tr: Transitions, gamma: float) -> tuple[float, float]:
+    """Bounds every return lies in: [min rho, max rho] / (1 - gamma) over the data."""
+    scale = 1.0 / (1.0 - gamma) if gamma < 1.0 else float(len(tr.xi))
+    return float(tr.rewards.min()) * scale, float(tr.rewards.max()) * scale
+
+
 def value_iteration(
     tr: Transitions,
     gamma: float,
     n_iterations: int,
     fit_next: Callable[[np.ndarray, np.ndarray, int], object],
     progress: Callable[[int, float], None] | None = None,
+    clip: bool = True,
 ) -> list:
     """V_0 .. V_n as fitted value functions (objects with .predict and .to_dict).
 
     ``fit_next(xi, targets, j)`` returns the fitted V_j; it is called with the
     same xi each time, so a symbolic regressor can warm-start from its last
     population. ``progress(j, bellman_rmse)`` reports each iteration.
+
+    ``clip``: V_{j-1} at the next regressors is clipped to ``value_bounds``
+    before it enters the targets. A symbolic V extrapolates freely where the
+    next regressors leave the data; an overestimate there is then picked by
+    the max and grows iteration after iteration. No return can lie outside the
+    bounds, so the clip removes only what cannot be true.
     """
+    lo, hi = value_bounds(tr, gamma) if clip else (-np.inf, np.inf)
     values = [ZeroValue()]
     v_at_next = np.zeros(len(tr.xi_next))
     for j in range(1, n_iterations + 1):
@@ -92,6 +106,7 @@ def value_iteration(
         if not np.all(np.isfinite(v_at_next)):
             # A V that blows up off the data would poison every later target.
             v_at_next = np.where(np.isfinite(v_at_next), v_at_next, np.nanmin(targets))
+        v_at_next = np.clip(v_at_next, lo, hi)
         if progress is not None:
             progress(j, float(np.sqrt(np.mean((fitted - targets) ** 2))))
     return values

@@ -85,3 +85,23 @@ def test_greedy_policy_is_the_argmax_and_refinement_never_worse():
     # Closed loop on the model, vectorised over starts: y shrinks to 0 from both sides.
     ys, us, rs = simulate_on_model(policy, np.array([[1.0], [-1.0]]), 30)
     assert np.all(np.abs(ys[:, -1, 0]) < 0.05) and np.all(rs <= 0)
+
+
+def test_values_off_the_data_are_clipped_to_the_possible_returns():
+    """A V that extrapolates upward beyond the data cannot pull the targets above max rho / (1 - gamma)."""
+    layout = NarxLayout(("y",), 1, 1)
+    reward = QuadraticTracking("y", 0.0).bind(layout)  # rho <= 0: no return is positive
+    xi = np.linspace(-1.0, 1.0, 21)[:, None]
+    tr = transitions(linear_model(a=1.5, b=0.0), layout, xi, np.array([0.0]), reward)
+
+    class Extrapolating:  # exact on the data, +1e6 outside it
+        def predict(self, x):
+            return np.where(np.abs(x[:, 0]) <= 1.0, -x[:, 0] ** 2, 1e6)
+
+    seen = []
+    values = value_iteration(tr, 0.9, 3, lambda x, t, j: seen.append(t.copy()) or Extrapolating())
+    assert max(t.max() for t in seen) <= 0.0
+    unclipped = []
+    value_iteration(tr, 0.9, 3, lambda x, t, j: unclipped.append(t.copy()) or Extrapolating(), clip=False)
+    assert max(t.max() for t in unclipped) > 1e5  # what the clip prevents
+    assert len(values) == 4
