@@ -10,15 +10,21 @@ from __future__ import annotations
 import fcntl
 import os
 import tempfile
+import time
 
 import pytest
 
 DOMAIN_RANGE = range(10, 60)
+# A domain just released may still have its participants in other processes'
+# discovery caches (DDS leases last seconds); reuse it only after a pause.
+COOLDOWN_S = 30.0
 _LOCK_DIR = os.path.join(tempfile.gettempdir(), "symrl-ros-domains")
 
 
 def _claim_domain():
+    """(domain, fd): a domain no other process holds, the least recently used one."""
     os.makedirs(_LOCK_DIR, exist_ok=True)
+    free = []
     for domain in DOMAIN_RANGE:
         fd = os.open(os.path.join(_LOCK_DIR, f"{domain}.lock"), os.O_CREAT | os.O_RDWR, 0o666)
         try:
@@ -26,8 +32,26 @@ def _claim_domain():
         except BlockingIOError:
             os.close(fd)
             continue
-        return domain, fd
-    raise RuntimeError(f"no free ROS domain in {DOMAIN_RANGE} (locks in {_LOCK_DIR})")
+        try:
+            released = float(os.pread(fd, 64, 0).decode() or 0.0)
+        except ValueError:
+            released = 0.0
+        free.append((released, domain, fd))
+        if time.time() - released > COOLDOWN_S:
+            break  # cool enough: take it
+    if not free:
+        raise RuntimeError(f"no free ROS domain in {DOMAIN_RANGE} (locks in {_LOCK_DIR})")
+    free.sort()
+    _, domain, fd = free[0]
+    for _, _, other in free[1:]:
+        os.close(other)
+    return domain, fd
+
+
+def _release_domain(fd):
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, repr(time.time()).encode(), 0)
+    os.close(fd)
 
 
 @pytest.fixture
@@ -39,7 +63,7 @@ def ros_domain(monkeypatch):
     try:
         yield domain
     finally:
-        os.close(fd)
+        _release_domain(fd)
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +81,7 @@ def ros_domain_module():
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
-        os.close(fd)
+        _release_domain(fd)
 
 
 @pytest.fixture
