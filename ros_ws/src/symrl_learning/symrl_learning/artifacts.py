@@ -302,3 +302,17 @@ def _metrics(d, path, where) -> dict:
 def load_model(path) -> SymbolicModel:
     """Read a symrl.model/1 file; ArtifactError (a ValueError) if it is not one."""
     return model_from_dict(read_json(path), path)
+
+
+# ------------------------------------------------------------- policy files
+
+
+def load_policy(path):
+    """``policy.json`` (symrl.policy/1) as a LoadedPolicy: see policy_file.py.
+
+    Here so that DESIGN.md's ``from symrl_learning.artifacts import load_policy``
+    works; imported lazily because policy_file builds on this module.
+    """
+    from .policy_file import load_policy as _load_policy
+
+    return _load_policy(path)
