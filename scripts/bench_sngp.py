@@ -200,12 +200,12 @@ def pysindy_peer(name, Xt, yt, Xv, yv):
         lib = ps.PolynomialLibrary(degree=3) + ps.CustomLibrary(
             library_functions=[lambda x: (np.sqrt(x * x + 1) - 1) / 2 + x], function_names=[lambda x: f"bent({x})"])
     lib.fit(Xt)
-    Ft, Fv = lib.transform(Xt), lib.transform(Xv)
+    Ft, Fv = np.asarray(lib.transform(Xt)), np.asarray(lib.transform(Xv))  # plain arrays, not AxesArray
     best = (math.inf, None)
     for threshold in (0.0, 1e-6, 1e-4, 1e-3, 1e-2):
         opt = ps.STLSQ(threshold=threshold, alpha=1e-12, normalize_columns=True)
         opt.fit(Ft, yt)
-        pred = Fv @ opt.coef_.ravel() + (opt.intercept_ if np.ndim(opt.intercept_) == 0 else opt.intercept_[0])
+        pred = Fv @ np.asarray(opt.coef_).ravel() + float(np.ravel(opt.intercept_)[0])
         r = rmse(pred, yv)
         best = min(best, (r, threshold), key=lambda t: t[0])
     return best[0], time.perf_counter() - t0
@@ -280,15 +280,16 @@ def main(argv=None):
         res["floors"] = floors(name, Xt, yt, Xv, yv, aside)
         if args.peers:
             peers = {"least squares": (ls_r, ls_t)}
-            try:
-                peers["pysindy"] = pysindy_peer(name, Xt, yt, Xv, yv)
-            except ImportError:
-                print("pysindy not installed (pip install -r requirements-peers.txt)", flush=True)
-            try:
-                for r in range(args.peer_runs):
-                    peers[f"operon#{r}"] = operon_peer(name, Xt, yt, Xv, yv, args.peer_seconds, args.seed + r)
-            except ImportError:
-                print("pyoperon not installed (pip install -r requirements-peers.txt)", flush=True)
+            jobs = [("pysindy", lambda: pysindy_peer(name, Xt, yt, Xv, yv))]
+            jobs += [(f"operon#{r}", lambda r=r: operon_peer(name, Xt, yt, Xv, yv, args.peer_seconds, args.seed + r))
+                     for r in range(args.peer_runs)]
+            for peer, job in jobs:
+                try:  # a broken or missing peer costs its row, not the benchmark
+                    peers[peer] = job()
+                except ImportError:
+                    print(f"{peer}: not installed (pip install -r requirements-peers.txt)", flush=True)
+                except Exception as exc:  # noqa: BLE001
+                    print(f"{peer}: failed: {exc!r}", flush=True)
             res["peers"] = {}
             for peer, (r, t) in peers.items():
                 reach = time_to_reach(runs.traces, r)
@@ -297,6 +298,9 @@ def main(argv=None):
                                       "sngp_runs_reaching": int(np.sum(np.isfinite(reach))),
                                       "time_ratio": med / t if t > 0 else math.inf}
         results["problems"][name] = res
+        if args.out:  # after each problem, so a late failure keeps what was measured
+            with open(args.out, "w") as f:
+                json.dump(results, f, indent=1)
     print_table(results)
     if args.out:
         with open(args.out, "w") as f:

@@ -101,7 +101,9 @@ class Population:
         std = X.std(axis=0) if X.ndim == 2 and X.shape[0] > 1 else np.ones(layout.n_vars)
         # Input scales, so that transformed-variable coefficients start and move in proportion.
         self._xscale = [float(s) if np.isfinite(s) and s > 0 else 1.0 for s in np.atleast_1d(std)]
+        self._anchor_rows = X if X.ndim == 2 and len(X) else np.zeros((1, layout.n_vars))
         self._init_structure(rng, const_range)
+        del self._anchor_rows
         self.set_data(X)
 
     # ------------------------------------------------------------ structure
@@ -123,12 +125,16 @@ class Population:
         # c0 + sum c_j x_j over one or two inputs. Gains are spread over four decades
         # (log-uniform, in units of the inputs' spread) so that some transforms start
         # steep: a steep affine map under bent_identity or sign is a hinge or a step.
+        # The offset puts the transform's zero (the kink of such a hinge) at a random
+        # training row, so it falls inside the data whatever the steepness.
         nv = self.layout.n_vars
         coef = [0.0] * (nv + 1)
         gain = 10.0 ** rng.uniform(-1.0, 3.0)
-        coef[0] = rng.gauss(0.0, gain)
+        anchor = self._anchor_rows[rng.randrange(len(self._anchor_rows))]
         for j in rng.sample(range(nv), k=min(nv, rng.choice((1, 2)))):
             coef[j + 1] = min(max(rng.gauss(0.0, gain) / self._xscale[j], -COEF_LIMIT), COEF_LIMIT)
+        coef[0] = -sum(c * float(anchor[j]) for j, c in enumerate(coef[1:])) + rng.gauss(0.0, 0.1 * gain)
+        coef[0] = min(max(coef[0], -COEF_LIMIT), COEF_LIMIT)
         return coef
 
     def _init_structure(self, rng, const_range):
@@ -151,7 +157,7 @@ class Population:
         X = np.asarray(X, dtype=float)
         if X.ndim != 2 or X.shape[1] != self.layout.n_vars:
             raise ValueError(f"X must have shape (n, {self.layout.n_vars}), got {X.shape}")
-        self.X = X
+        self.X = X.copy()  # our own: the cache must not change under a caller's in-place edit
         self.n = X.shape[0]
         self._cols = [np.clip(np.ascontiguousarray(X[:, j]), -LIMIT, LIMIT) for j in range(X.shape[1])]
         self.vals = [None] * self.layout.size
