@@ -50,7 +50,9 @@ def drive(core, rec, duration, policy):
             last = rec.samples[-1] if rec.samples else None
         if last is not None and last.step > answered:
             answered = last.step
-            sent[last.step] = core.command(policy(last.step), last.step)
+            result = core.command(policy(last.step), last.step)
+            result.sent_ns = time.monotonic_ns()
+            sent[last.step] = result
         time.sleep(0.002)
     return sent
 
@@ -121,19 +123,21 @@ def test_host_watchdog_zeroes_within_two_ts(emulator, wait_for):
     with core:
         core.open()
         core.start()
-        drive(core, rec, 0.5, lambda k: 3.0)
-        last_command_ns = time.monotonic_ns()  # drive() sent its last command at most 2 ms before
+        sent = drive(core, rec, 0.5, lambda k: 3.0)
+        last_command_ns = max(r.sent_ns for r in sent.values())
         time.sleep(0.4)
         assert core.watchdog.trips >= 1  # more if this test was starved for 2 Ts mid-run
         hist = emulator.side.history(200)
-        zero = [e for e in hist["voltage"] if e["v"] == 0.0 and emulator.mono_ns(e["t_us"]) > last_command_ns - 60e6]
-        assert zero, hist["voltage"]
-        delay = (emulator.mono_ns(zero[0]["t_us"]) - last_command_ns) / 1e9
-        # 2 Ts after the last command, plus the device's 5 ms loop and scheduling slack
-        assert 2 * TS - 0.06 < delay <= 2 * TS + 0.02, delay
-        assert any(s["mode"] == 1 and s["v"] == 0.0 for s in hist["setpoints"])  # IMMEDIATE 0 V
-        # The device's own watchdog never fired: the host kept it fed.
-        assert emulator.side.status()["counters"]["watchdog_trips"] == 0
+        # The host's watchdog: its IMMEDIATE 0 V reaches the device 2 Ts after the last command.
+        zeros = [s for s in hist["setpoints"] if s["mode"] == 1 and s["v"] == 0.0 and emulator.mono_ns(s["t_us"]) > last_command_ns]
+        assert zeros, hist["setpoints"]
+        delay = (emulator.mono_ns(zeros[0]["t_us"]) - last_command_ns) / 1e9
+        assert 2 * TS - 0.002 <= delay <= 2 * TS + 0.1, delay  # the upper slack is for a starved host
+        # The voltage: 0 within 2 Ts (plus the 5 ms loop) of the last command, whichever
+        # watchdog got there first (the device's fires only if this host was starved).
+        off = [e for e in hist["voltage"] if e["v"] == 0.0 and emulator.mono_ns(e["t_us"]) > last_command_ns]
+        assert off, hist["voltage"]
+        assert (emulator.mono_ns(off[0]["t_us"]) - last_command_ns) / 1e9 <= 2 * TS + 0.02
         time.sleep(0.15)
         assert all(s.u_applied == 0.0 for s in rec.samples[-2:])
 

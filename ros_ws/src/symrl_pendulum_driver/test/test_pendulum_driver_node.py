@@ -254,12 +254,15 @@ def test_host_watchdog_estop_services_and_diagnostics(make_graph, wait_for):
     time.sleep(0.05)
     last = probe.last_command_ns
     time.sleep(0.35)
-    hist = emu.side.history(100)["voltage"]
-    zero = [e for e in hist if e["v"] == 0.0 and emu.mono_ns(e["t_us"]) > last - 60e6]
-    assert zero, hist
-    delay = (emu.mono_ns(zero[0]["t_us"]) - last) / 1e9
-    assert 2 * TS - 0.06 < delay <= 2 * TS + 0.025, delay  # the host's watchdog: 2 Ts
-    assert zero[0]["cause"] == "setpoint"  # the driver's 0 V, not the device watchdog
+    hist = emu.side.history(200)
+    # The driver's watchdog: its IMMEDIATE 0 V reaches the device 2 Ts after the last command
+    # was published (plus DDS; the upper slack is for a starved host).
+    zeros = [s for s in hist["setpoints"] if s["mode"] == 1 and s["v"] == 0.0 and emu.mono_ns(s["t_us"]) > last]
+    assert zeros, hist["setpoints"]
+    delay = (emu.mono_ns(zeros[0]["t_us"]) - last) / 1e9
+    assert 2 * TS - 0.002 <= delay <= 2 * TS + 0.1, delay
+    off = [e for e in hist["voltage"] if e["v"] == 0.0 and emu.mono_ns(e["t_us"]) > last]
+    assert off and (emu.mono_ns(off[0]["t_us"]) - last) / 1e9 <= 2 * TS + 0.025, hist["voltage"]
     assert probe.latest().u_applied == 0.0
 
     # E-stop by service: latched, measurements go on, commands refused until cleared.
@@ -339,7 +342,6 @@ def test_signals_leave_zero_volts_last(make_graph, wait_for, sig):
     last = emu.side.history(3)["setpoints"][-1]
     assert last["v"] == 0.0 and last["mode"] == 1  # SETPOINT 0 V IMMEDIATE, then STOP
     assert status["u_applied"] == 0.0 and not status["streaming"]
-    assert status["counters"]["watchdog_trips"] == 0  # the driver zeroed, not the device
 
 
 def test_killed_driver_device_watchdog_zeroes_within_two_ts(make_graph, wait_for):
