@@ -25,13 +25,15 @@ value:                       # Table II, section III-B3
   n_runs: 30
   n_iterations: 200
   gamma: 0.99
-  domain: {alpha: [-3.141592653589793, 9.42477796076938]}   # as for the arm (learn_arm.yaml)
 actions: [-5, -4, -3, -2, -1, 0, 1, 2, 3, 4, 5]
 reward: {type: quadratic_tracking, output: alpha, reference: 0.7853981633974483}   # eq. 15
 selection:                   # 16 initial angles evenly around the circle, at rest
   initial_outputs: [[0.0], [0.392699081698724], [0.785398163397448], [1.178097245096172], [1.570796326794897], [1.963495408493621], [2.356194490192345], [2.748893571891069], [3.141592653589793], [3.534291735288517], [3.926990816987241], [4.319689898685965], [4.71238898038469], [5.105088062083414], [5.497787143782138], [5.890486225480862]]
   horizon: 100
 presets:
+  demo:                      # the rig workflow's default: a few minutes on 2 cores
+    model: {n_runs: 4}
+    value: {n_runs: 4, n_iterations: 100}
   small:                     # demos and tests: a couple of minutes on 2 cores
     model: {population_size: 200, n_epochs: 4, epoch_length: 500, n_runs: 2}
     value: {population_size: 200, generations_per_iteration: 100, n_runs: 2, n_iterations: 30}

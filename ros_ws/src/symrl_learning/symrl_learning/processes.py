@@ -118,6 +118,9 @@ class NodeGroup:
         raise TimeoutError(f"node {node.name} did not finish within {timeout_s:.0f} s")
 
     def stop(self, node: NodeProcess, timeout_s: float = 10.0) -> int | None:
+        """Stop one node (SIGINT, then SIGTERM, then SIGKILL); it is no longer watched."""
+        if node in self.nodes:
+            self.nodes.remove(node)
         for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
             if node.proc.poll() is not None:
                 break
@@ -135,4 +138,3 @@ class NodeGroup:
         # Controllers and plants first, recorders last, so they keep all that comes.
         for node in sorted(self.nodes, key=lambda n: n.name.startswith("recorder")):
             self.stop(node)
-        self.nodes.clear()

@@ -1,0 +1,218 @@
+#!/usr/bin/env python3
+"""The paper's pendulum experiment (section III-C) on a rig: the emulator, or a real port.
+
+  source scripts/env.sh
+  python scripts/rig.py                         # the device emulator (default)
+  python scripts/rig.py --port /dev/ttyACM0     # a real rig (live control from rest only)
+  python scripts/rig.py --preset tiny --control-s 3 --starts 2   # quick check
+
+1. 30 s of random excitation among 11 levels over [-5, 5] V through the driver
+   (realtime, no reset: hardware cannot be teleported), recorded to OUT/bag;
+2. learning with config/learn_pendulum.yaml (600 samples, 400 train / 200
+   validation in the paper) into OUT/learn;
+3. live closed-loop control with the policy node through the driver: from rest
+   (alpha_0 = 0) and, on the emulator, from the placed starts alpha_0 = -pi and
+   the 16 evenly spaced angles; once with the discrete policy and once with the
+   continuous refinement;
+4. a report (OUT/report.md, results.json, plots like Fig. 8).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from ament_index_python.packages import get_package_share_directory
+
+from symrl_learning.artifacts import write_json_atomic
+from symrl_learning.closed_loop import Run, metrics, run_rewards
+from symrl_learning.evaluation import plot_runs
+from symrl_learning.learn import learn, summary_markdown
+from symrl_learning.learn_config import load_config
+from symrl_learning.policy_file import load_policy
+from symrl_learning.processes import NodeDied, NodeGroup, executable, ros_args
+
+REFERENCE = math.pi / 4
+
+
+def wait_for(path: Path, group: NodeGroup, timeout_s: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not path.exists():
+        group.check()
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{path} did not appear within {timeout_s} s")
+        time.sleep(0.1)
+
+
+class Listener:
+    """Measurements of the driver, in this process."""
+
+    def __init__(self):
+        import rclpy
+        from rclpy.node import Node
+        from symrl_msgs.msg import Measurement
+
+        rclpy.init()
+        self.rclpy = rclpy
+        self.node = Node("rig_listener")
+        self.samples: list = []
+        self.node.create_subscription(Measurement, "measurement", self.samples.append, 100)
+
+    def record(self, seconds: float, group: NodeGroup) -> list:
+        self.samples.clear()
+        t_end = time.monotonic() + seconds
+        while time.monotonic() < t_end:
+            self.rclpy.spin_once(self.node, timeout_sec=0.02)
+            group.check()
+        return list(self.samples)
+
+    def close(self):
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def run_of(samples, ts) -> Run:
+    y = np.array([m.y for m in samples])
+    u = np.array([m.u_applied for m in samples[1:]])
+    return Run(np.arange(len(y)) * ts, y, u, np.empty((0,)))
+
+
+def control(group, listener, policy_path, starts, seconds, refine, side) -> list:
+    """Live closed loop from each start; (alpha0, run) pairs."""
+    node = group.start(f"policy{'_refine' if refine else ''}",
+                       [executable("symrl_learning", "policy"),
+                        *ros_args(policy=str(policy_path), plant="pendulum", refine=refine)])
+    listener.record(2.0, group)  # the policy node comes up; the rig holds where it is
+    out = []
+    for i, alpha0 in enumerate(starts):
+        if side is not None:
+            side.place(alpha0)
+        samples = listener.record(seconds, group)
+        if len(samples) < 2:
+            raise NodeDied("the driver published no measurements")
+        out.append((alpha0, run_of(samples, 0.05)))
+        print(f"[rig] {'refined' if refine else 'discrete'}: start {i + 1}/{len(starts)} "
+              f"(alpha_0 = {alpha0:.3f}) done", file=sys.stderr, flush=True)
+    group.stop(node)
+    return out
+
+
+def rows(loaded, runs, tolerance, reach_s):
+    res = []
+    for alpha0, run in runs:
+        m = metrics(run, 0, REFERENCE, tolerance, run_rewards(loaded.policy, run))
+        ok = m.settle_time is not None and m.settle_time <= reach_s
+        res.append({"alpha0": alpha0, "settle_time": m.settle_time, "steady_state_error": m.steady_state_error,
+                    "cumulative_reward": m.cumulative_reward, "reached": ok})
+    return res
+
+
+def table(title, res) -> str:
+    lines = [f"### {title}", "", "| alpha_0 | reach & stay [s] | steady-state error [rad] | cumulative reward | ok |",
+             "|---|---|---|---|---|"]
+    for r in res:
+        st = "never" if r["settle_time"] is None else f"{r['settle_time']:.2f}"
+        lines.append(f"| {r['alpha0']:.3f} | {st} | {r['steady_state_error']:.3f} | {r['cumulative_reward']:.4g} | "
+                     f"{'yes' if r['reached'] else 'NO'} |")
+    ok = sum(r["reached"] for r in res)
+    sse = np.median([r["steady_state_error"] for r in res])
+    lines += ["", f"{ok} of {len(res)} starts reach pi/4 within 5 s; median steady-state error {sse:.3f} rad "
+                  "(paper, real rig: 0.1 rad with the discrete policy)", ""]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--port", help="a real rig's serial port; default: start the emulator")
+    ap.add_argument("--preset", default="demo", help="preset of learn_pendulum.yaml ('paper' for the paper's settings)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--control-s", type=float, default=10.0, help="seconds of live control per start")
+    ap.add_argument("--starts", type=int, default=18, help="how many of the starts to run (emulator)")
+    ap.add_argument("--emulator-arg", action="append", default=[], help="extra emulator argument (repeatable)")
+    ap.add_argument("--out", help="output directory (default runs/pendulum-<time>)")
+    args = ap.parse_args(argv)
+    root = Path(__file__).resolve().parents[1]
+    out = Path(args.out or root / "runs" / time.strftime("pendulum-%Y%m%d-%H%M%S")).resolve()
+    if out.exists():
+        print(f"rig: {out} exists; choose another --out", file=sys.stderr)
+        return 2
+    out.mkdir(parents=True)
+    share = Path(get_package_share_directory("symrl_learning")) / "config"
+    t0 = time.monotonic()
+    side = None
+    listener = None
+    try:
+        with NodeGroup(out / "logs") as group:
+            port = args.port
+            if port is None:
+                from symrl_pendulum_driver.side_channel import SideChannel
+
+                link, sock = out / "pendulum.tty", out / "pendulum.sock"
+                group.start("emulator", [executable("symrl_pendulum_driver", "emulator"), "--link", str(link),
+                                         "--side-channel", str(sock), "--seed", str(args.seed), *args.emulator_arg])
+                wait_for(link, group)
+                wait_for(sock, group)
+                side = SideChannel(str(sock))
+                port = str(link)
+            bag = out / "bag"
+            rec = group.start("recorder", [executable("symrl_learning", "recorder"),
+                                           *ros_args(output=str(bag), custom_data=["plant=pendulum", "protocol=pendulum_paper"])])
+            group.start("driver", [executable("symrl_pendulum_driver", "driver"), *ros_args(port=port)])
+            print("[rig] 1. 30 s of random excitation through the driver", file=sys.stderr, flush=True)
+            exc = group.start("excitation", [executable("symrl_learning", "excitation"),
+                                             *ros_args(protocol=str(share / "protocol_pendulum.yaml"), mode="realtime",
+                                                       seed=args.seed, timeout=10.0)], expect_exit=True)
+            rc = group.wait(exc, timeout_s=180)
+            if rc != 0:
+                raise NodeDied(f"excitation failed with status {rc}:\n{group.tail(exc)}")
+            group.stop(rec)
+            print("[rig] 2. learning", file=sys.stderr, flush=True)
+            preset = None if args.preset == "paper" else args.preset
+            cfg = replace(load_config(share / "learn_pendulum.yaml", preset), seed=args.seed)
+            summary = learn([bag], cfg, out / "learn", args.jobs)
+            policy_path = out / "learn" / "policy.json"
+            loaded = load_policy(policy_path)
+            starts = [0.0] if side is None else ([0.0, -math.pi] + [i * 2 * math.pi / 16 for i in range(16)])
+            starts = starts[: max(1, args.starts)]
+            print("[rig] 3. live control through the driver", file=sys.stderr, flush=True)
+            listener = Listener()
+            discrete = control(group, listener, policy_path, starts, args.control_s, False, side)
+            refined = control(group, listener, policy_path, starts, args.control_s, True, side)
+    except (NodeDied, TimeoutError) as err:
+        print(f"rig: error: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("rig: interrupted; every node was stopped", file=sys.stderr)
+        return 130
+    finally:
+        if listener is not None:
+            listener.close()
+        if side is not None:
+            side.close()
+    res_d = rows(loaded, discrete, 0.1, 5.0)
+    res_r = rows(loaded, refined, 0.1, 5.0)
+    for label, runs in (("discrete", discrete), ("refined", refined)):
+        pick = [r for r in runs if r[0] in (0.0, -math.pi)] or runs[:1]
+        plot_runs(out / f"fig8_{label}.png", [(f"alpha0={a:.2f}", r) for a, r in pick], ["alpha"], REFERENCE,
+                  title=f"pendulum rig ({'emulator' if side else args.port}), {label} policy", u_label="u [V]")
+    report = "\n".join([summary_markdown(summary), "## Live control through the driver", "",
+                        table("Discrete policy", res_d), table("Continuous refinement", res_r),
+                        f"Total time {time.monotonic() - t0:.0f} s. Bag {out / 'bag'}; artifacts {out / 'learn'}; "
+                        f"plots {out}/fig8_*.png."])
+    (out / "report.md").write_text(report + "\n", encoding="utf-8")
+    write_json_atomic(out / "results.json", {"discrete": res_d, "refined": res_r, "learn": summary,
+                                             "device": "emulator" if side else args.port})
+    print(report)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
