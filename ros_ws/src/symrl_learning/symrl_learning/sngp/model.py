@@ -1,8 +1,8 @@
 """A fitted SNGP model as data: bias + sum of coefficient * feature expression.
 
 This is what a fit extracts from the population and what serialization
-stores. Prediction always evaluates these expressions with expression.py, so
-a model predicts bit for bit the same before and after a JSON round trip
+stores. Prediction evaluates these expressions with program.py (bit for bit
+expression.py's result, faster), so a model predicts the same before and after a JSON round trip
 (floats are written with repr, which round-trips exactly).
 
 Dictionary form (``to_dict``; the per-output entry of ``symrl.model/1``)::
@@ -22,10 +22,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from .expression import ExpressionError, Node, evaluate, parse, size, to_sympy, to_text
+from .program import Program
 
 
 class ModelDictError(ValueError):
@@ -76,13 +78,18 @@ class SymbolicExpression:
         memo: dict = {}
         return [evaluate(f, X, memo) for f in self.features]
 
+    @cached_property
+    def program(self) -> Program:
+        """The features as one straight-line program (program.py), built on first use."""
+        return Program(self.features)
+
     def predict(self, X) -> np.ndarray:
         X = np.asarray(X, dtype=float)
         if X.ndim != 2 or X.shape[1] != self.n_vars:
             raise ValueError(f"X must have shape (n, {self.n_vars}), got {X.shape}")
         out = np.full(X.shape[0], float(self.intercept))
         # Elementwise sums in a fixed order, not BLAS: same bits on any machine and layout.
-        for c, v in zip(self.coef, self.feature_matrix(X)):
+        for c, v in zip(self.coef, self.program.run(X)):
             out = out + float(c) * v
         return out
 
