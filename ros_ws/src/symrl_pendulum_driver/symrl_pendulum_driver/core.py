@@ -5,8 +5,8 @@ and configuration, turns telemetry into calibrated samples, and enforces the
 host's safety rules:
 
 - commands are refused when non-finite or under e-stop, and clipped to limits;
-- the host watchdog sends 0 V (IMMEDIATE) when no valid command has arrived for
-  watchdog_periods * Ts;
+- the host watchdog sends 0 V (IMMEDIATE) so that the voltage is 0 within
+  watchdog_periods * Ts of the last valid command;
 - an angle or velocity limit latches the e-stop (ESTOP to the device at once,
   re-sent each sample until the device confirms) until clear_estop();
 - on every telemetry frame the host's current set-point is repeated, so the
@@ -35,6 +35,16 @@ from . import protocol as p
 from .calibration import Calibration
 from .safety import EstopLatch, HostWatchdog, Limits, VelocityTrip, angle_violation, gate_command, limit_violation
 from .timing import DeviceClock, LatencyWindow, RateMeter
+
+
+# The host watchdog sends its 0 V this much before watchdog_periods * Ts have passed, so
+# that after the transfer (~1 ms for a SETPOINT at 115200 baud) and the device's control
+# loop (at most 5 ms: the protocol asks for 200 Hz or more) the voltage is 0 within N Ts.
+HOST_WATCHDOG_LEAD_NS = 10_000_000
+
+
+def host_watchdog_timeout_ns(config: "DriverConfig") -> int:
+    return int(round(config.watchdog_periods * config.ts * 1e9)) - HOST_WATCHDOG_LEAD_NS
 
 
 class DriverError(RuntimeError):
@@ -123,6 +133,7 @@ class CommandResult:
     clipped: bool = False
     reason: str = ""
     seq: int | None = None  # SEQ of the SETPOINT sent: telemetry's setpoint_seq names it once in force
+    t_ns: int | None = None  # host monotonic time it was accepted (the host watchdog counts from it)
 
 
 @dataclass
@@ -168,7 +179,7 @@ class DriverCore:
         self.tx_seq = p.SeqCounter()
         self.clock = DeviceClock()
         self.estop = EstopLatch()
-        self.watchdog = HostWatchdog(config.watchdog_periods * self.ts_ns)
+        self.watchdog = HostWatchdog(host_watchdog_timeout_ns(config))
         self.velocity_trip = VelocityTrip(config.velocity_trip_samples)
         self.latency = LatencyWindow()
         self.rate = RateMeter(self.now())
@@ -217,7 +228,7 @@ class DriverCore:
         self.calibration = config.calibration()
         self.limits = config.limits()
         self.ts_ns = int(round(config.ts * 1e9))
-        self.watchdog.timeout_ns = config.watchdog_periods * self.ts_ns
+        self.watchdog.timeout_ns = host_watchdog_timeout_ns(config)
         self.velocity_trip = VelocityTrip(config.velocity_trip_samples)
 
     def open(self) -> DeviceInfo:
@@ -376,11 +387,12 @@ class DriverCore:
             self.counters["late_commands"] += 1
         with self._state_lock:
             self._setpoint = gate.voltage
-            self.watchdog.feed(self.now())
+            fed = self.now()
+            self.watchdog.feed(fed)
         seq = self._send_setpoint(gate.voltage, p.SetpointMode.LATCHED)
         if seq is None:
             return CommandResult(False, reason=f"device link lost ({self.lost_reason})")
-        return CommandResult(True, gate.voltage, gate.clipped, seq=seq)
+        return CommandResult(True, gate.voltage, gate.clipped, seq=seq, t_ns=fed)
 
     def trip_estop(self, reason: str) -> bool:
         """Latch the e-stop and tell the device at once. True if newly latched."""
@@ -535,7 +547,7 @@ class DriverCore:
             with self._state_lock:
                 self._setpoint = 0.0
             self._send_zero()
-            self.log("warn", f"host watchdog: no command for {self.config.watchdog_periods} Ts, 0 V sent")
+            self.log("warn", f"host watchdog: no valid command for {self.config.watchdog_periods} Ts, 0 V sent")
         if now - self._last_rx_ns > self.config.telemetry_timeout * 1e9:
             self._lost(f"no telemetry from {self.config.port} for {self.config.telemetry_timeout} s")
 

@@ -56,7 +56,7 @@ PARAMETERS = {
     "ts": (0.05, "sampling period Ts in s, configured into the device"),
     "u_min": (-5.0, "lowest voltage sent, V; commands below are clipped"),
     "u_max": (5.0, "highest voltage sent, V; commands above are clipped"),
-    "watchdog_periods": (2, "host watchdog: 0 V after this many Ts without a Command"),
+    "watchdog_periods": (2, "host watchdog: the voltage is 0 within this many Ts of the last Command"),
     "device_watchdog_periods": (2, "device watchdog, in Ts: 0 V if the host falls silent"),
     "counts_per_rev": (2000, "encoder counts per revolution of the link"),
     "zero_offset": (0, "raw encoder count with the link hanging down (alpha = 0)"),

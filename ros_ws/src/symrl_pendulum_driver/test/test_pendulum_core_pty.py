@@ -50,9 +50,7 @@ def drive(core, rec, duration, policy):
             last = rec.samples[-1] if rec.samples else None
         if last is not None and last.step > answered:
             answered = last.step
-            result = core.command(policy(last.step), last.step)
-            result.sent_ns = time.monotonic_ns()
-            sent[last.step] = result
+            sent[last.step] = core.command(policy(last.step), last.step)
         time.sleep(0.002)
     return sent
 
@@ -124,20 +122,21 @@ def test_host_watchdog_zeroes_within_two_ts(emulator, wait_for):
         core.open()
         core.start()
         sent = drive(core, rec, 0.5, lambda k: 3.0)
-        last_command_ns = max(r.sent_ns for r in sent.values())
+        last_command_ns = max(r.t_ns for r in sent.values())  # when the host took it
         time.sleep(0.4)
         assert core.watchdog.trips >= 1  # more if this test was starved for 2 Ts mid-run
         hist = emulator.side.history(200)
-        # The host's watchdog: its IMMEDIATE 0 V reaches the device 2 Ts after the last command.
+        # The host's watchdog: its IMMEDIATE 0 V reaches the device 10 ms before 2 Ts have
+        # passed since the last command, so the device's loop has it at 0 V within 2 Ts.
         zeros = [s for s in hist["setpoints"] if s["mode"] == 1 and s["v"] == 0.0 and emulator.mono_ns(s["t_us"]) > last_command_ns]
         assert zeros, hist["setpoints"]
         delay = (emulator.mono_ns(zeros[0]["t_us"]) - last_command_ns) / 1e9
-        assert 2 * TS - 0.002 <= delay <= 2 * TS + 0.1, delay  # the upper slack is for a starved host
-        # The voltage: 0 within 2 Ts (plus the 5 ms loop) of the last command, whichever
-        # watchdog got there first (the device's fires only if this host was starved).
+        assert 2 * TS - 0.012 <= delay <= 2 * TS + 0.1, delay  # the upper slack is for a starved host
+        # The voltage: 0 within 2 Ts of the last command, whichever watchdog got there first
+        # (the device's fires only if this host was starved); slack for a loaded host.
         off = [e for e in hist["voltage"] if e["v"] == 0.0 and emulator.mono_ns(e["t_us"]) > last_command_ns]
         assert off, hist["voltage"]
-        assert (emulator.mono_ns(off[0]["t_us"]) - last_command_ns) / 1e9 <= 2 * TS + 0.02
+        assert (emulator.mono_ns(off[0]["t_us"]) - last_command_ns) / 1e9 <= 2 * TS + 0.01
         time.sleep(0.15)
         assert all(s.u_applied == 0.0 for s in rec.samples[-2:])
 
