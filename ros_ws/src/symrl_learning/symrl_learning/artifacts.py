@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .narx import regressor_names
 from .sngp.model import ModelDictError
 from .sngp.regressor import SNGPRegressor
 
@@ -52,16 +53,6 @@ class ArtifactError(ValueError):
         self.path = str(path)
         self.field = field
         self.problem = problem
-
-
-def regressor_names(outputs, ny: int, nu: int, input_name: str = "u") -> list[str]:
-    """The regressor names of xi_k in the contract's order."""
-
-    def lag(j):
-        return "k" if j == 0 else f"k-{j}"
-
-    names = [f"{out}[{lag(j)}]" for out in outputs for j in range(ny)]
-    return names + [f"{input_name}[{lag(j)}]" for j in range(1, nu)]
 
 
 @dataclass(frozen=True)

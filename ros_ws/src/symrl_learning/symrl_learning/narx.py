@@ -20,6 +20,16 @@ class NarxError(ValueError):
     """Data that cannot make a NARX data set; the message names the source."""
 
 
+def regressor_names(outputs, ny: int, nu: int, input_name: str = "u") -> list[str]:
+    """The names of xi_k in the contract's order: y[k], y[k-1], ... per output, then u[k-1], ..."""
+
+    def lag(j):
+        return "k" if j == 0 else f"k-{j}"
+
+    names = [f"{out}[{lag(j)}]" for out in outputs for j in range(ny)]
+    return names + [f"{input_name}[{lag(j)}]" for j in range(1, nu)]
+
+
 @dataclass(frozen=True)
 class NarxLayout:
     outputs: tuple[str, ...]
@@ -34,8 +44,7 @@ class NarxLayout:
 
     @property
     def regressors(self) -> list[str]:
-        names = [f"{o}[k]" if j == 0 else f"{o}[k-{j}]" for o in self.outputs for j in range(self.ny)]
-        return names + [f"u[k-{j}]" for j in range(1, self.nu)]
+        return regressor_names(self.outputs, self.ny, self.nu)
 
     @property
     def n_regressors(self) -> int:
