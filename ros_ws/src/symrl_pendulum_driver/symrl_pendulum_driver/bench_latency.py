@@ -32,12 +32,11 @@ import time
 import rclpy
 from ament_index_python.packages import get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from symrl_plants.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 from symrl_msgs.msg import Command, Measurement
 
 from .side_channel import SideChannel
 
-QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 
 
 def _pct(values, q):
@@ -64,7 +63,7 @@ def main(argv=None) -> int:
     driver = subprocess.Popen([os.path.join(lib, "driver"), "--ros-args", "-r", "__ns:=/bench", "-p", f"port:={link}"])
     rclpy.init()
     node = rclpy.create_node("bench_controller", namespace="/bench")
-    pub = node.create_publisher(Command, "command", QOS)
+    pub = node.create_publisher(Command, "command", COMMAND_QOS)
     rng = random.Random(0)
     levels = [float(v) for v in range(-5, 6)]
     received = []  # (monotonic ns at callback, step, stamp ns)
@@ -86,7 +85,7 @@ def main(argv=None) -> int:
             if st.name.startswith("/bench/"):
                 diags.append({kv.key: kv.value for kv in st.values})
 
-    node.create_subscription(Measurement, "measurement", on_measurement, QOS)
+    node.create_subscription(Measurement, "measurement", on_measurement, MEASUREMENT_SUB_QOS)
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
     side = SideChannel(sock)
     try:

@@ -31,17 +31,16 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
 
+# The control path uses the QoS every symrl node uses, so a policy cannot tell
+# the driver from the simulator.
+from symrl_plants.qos import COMMAND_QOS, MEASUREMENT_PUB_QOS
+
 from .core import DriverConfig, DriverCore, DriverError, LinkState, Sample
 from .diagnostics import DiagnosticsReporter, key_values
-
-# The control path: reliable, because a lost command costs a control step;
-# depth 1, because only the newest sample or command is ever worth having.
-CONTROL_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 
 RESET_REFUSAL = (
     "refused: a real pendulum cannot be teleported to a state, and this device has no "
@@ -81,9 +80,9 @@ class PendulumDriver(LifecycleNode):
             self.declare_parameter(name, default, ParameterDescriptor(description=description))
         self._lock = threading.Lock()
         self._core = DriverCore(self._read_config(), on_sample=self._publish, on_lost=self._on_lost, log=self._log)
-        self._meas_pub = self.create_lifecycle_publisher(Measurement, "measurement", CONTROL_QOS)
+        self._meas_pub = self.create_lifecycle_publisher(Measurement, "measurement", MEASUREMENT_PUB_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(Command, "command", self._on_command, CONTROL_QOS)
+        self.create_subscription(Command, "command", self._on_command, COMMAND_QOS)
         self.create_service(Reset, "reset", self._on_reset)
         self.create_service(Trigger, "clear_estop", self._on_clear_estop)
         self.create_service(Trigger, "estop", self._on_estop)

@@ -19,13 +19,12 @@ from lifecycle_msgs.msg import Transition, TransitionEvent
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from symrl_plants.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 from std_srvs.srv import Trigger
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
 
 TS = 0.05
-CONTROL_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 
 
 def driver_exe() -> str:
@@ -79,8 +78,8 @@ class Probe:
         self.answer = None  # msg -> u or None: a controller answering each measurement
         self.last_command_ns = None
         n = self.node
-        self.cmd_pub = n.create_publisher(Command, "command", CONTROL_QOS)
-        n.create_subscription(Measurement, "measurement", self._on_meas, CONTROL_QOS)
+        self.cmd_pub = n.create_publisher(Command, "command", COMMAND_QOS)
+        n.create_subscription(Measurement, "measurement", self._on_meas, MEASUREMENT_SUB_QOS)
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
         n.create_subscription(TransitionEvent, "pendulum_driver/transition_event", lambda m: self.events.append(m.goal_state.label), 10)
         self.reset = n.create_client(Reset, "reset")
