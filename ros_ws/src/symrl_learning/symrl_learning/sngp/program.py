@@ -34,9 +34,10 @@ class Program:
         self.slot: dict[Node, int] = {}
         self.consts: list[tuple[int, float]] = []  # (slot, clipped value)
         self.vars: list[tuple[int, int]] = []  # (slot, column)
-        self.code: list[tuple] = []  # (ufunc, out, in1[, in2]) or ("const", out, value)
+        self.code: list[tuple] = []  # (ufunc, out slot, in slot, in slot or None)
         self.n_slots = 0
         self.outputs = [self._emit(f) for f in self.features]
+        self._buffer: tuple[int, np.ndarray, list] | None = None  # (rows, work, row views)
 
     def _new(self) -> int:
         self.n_slots += 1
@@ -58,9 +59,9 @@ class Program:
         self.slot[node] = s
         return s
 
-    def _op(self, fn, *ins) -> int:
+    def _op(self, fn, a: int, b: int | None = None) -> int:
         s = self._new()
-        self.code.append((fn, s, *ins))
+        self.code.append((fn, s, a, b))
         return s
 
     def _call(self, name: str, args: list[int]) -> int:
@@ -85,22 +86,29 @@ class Program:
         self.consts.append((s, value))
         return s
 
+    def _work(self, n: int):
+        """The work array for n rows, with the constants filled in (kept for the next call)."""
+        if self._buffer is None or self._buffer[0] != n:
+            work = np.empty((self.n_slots, n))
+            rows = list(work)  # one view per slot, made once
+            for s, value in self.consts:
+                rows[s].fill(value)
+            self._buffer = (n, work, rows)
+        return self._buffer[1], self._buffer[2]
+
     def run(self, X: np.ndarray) -> list[np.ndarray]:
         """Each feature's values on the rows of X, exactly as ``evaluate`` gives them."""
-        work = np.empty((self.n_slots, X.shape[0]))
-        for s, value in self.consts:
-            work[s] = value
+        work, rows = self._work(X.shape[0])
         for s, col in self.vars:
-            work[s] = X[:, col]
+            rows[s][:] = X[:, col]
         with np.errstate(all="ignore"):
-            for op in self.code:
-                fn, out = op[0], op[1]
-                if len(op) == 4:
-                    fn(work[op[2]], work[op[3]], out=work[out])
+            for fn, out, a, b in self.code:
+                if b is None:
+                    fn(rows[a], out=rows[out])
                 else:
-                    fn(work[op[2]], out=work[out])
-            ok = bool(np.all(np.abs(work) <= LIMIT))  # False for nan too
+                    fn(rows[a], rows[b], out=rows[out])
+            ok = bool(np.abs(work).max() <= LIMIT)  # False for nan too
         if not ok:  # a clip would have acted somewhere: the exact slow path
             memo: dict = {}
             return [evaluate(f, X, memo) for f in self.features]
-        return [work[s] for s in self.outputs]
+        return [rows[s].copy() for s in self.outputs]  # the work array is reused
