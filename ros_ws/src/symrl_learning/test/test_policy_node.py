@@ -176,3 +176,26 @@ def test_measured_outputs_that_do_not_fit_get_the_safe_input(graph):
     c = step(1, 0.1, 0.0, names=("theta",))
     assert (c.u, c.action_index) == (0.0, -1)
     assert node.counts["refused_names"] == 2
+
+
+def test_refine_mode_publishes_the_continuous_optimum_between_actions(rclpy_context, spin_until, tmp_path):
+    path = write_policy(tmp_path / "policy.json")
+    node = PolicyNode(context=rclpy_context, parameter_overrides=[
+        Parameter("policy", value=str(path)), Parameter("refine", value=True)])
+    rig = Rig(rclpy_context)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    ex.add_node(rig)
+    assert spin_until(ex, lambda: rig.pub.get_subscription_count() > 0 and node.pub.get_subscription_count() > 0, 10)
+    for k, a in enumerate((0.78, 0.78)):
+        rig.send(k, a, 0.0)
+        assert spin_until(ex, lambda: len(rig.cmds) > k, 5.0)
+    c = rig.cmds[-1]
+    # The objective by hand: q(u) = -(a - ref)^2 - 0.99 (f(u) - ref)^2 is maximal where f(u) = ref.
+    u_star = (0.785 - (1.9 * 0.78 - 0.9 * 0.78)) / 0.03
+    loaded = load_policy(path)
+    j = int(np.argmax(loaded.policy.q_values(np.array([0.78, 0.78, 0.0]))[0][0]))
+    assert c.action_index == -1 and c.u != float(loaded.policy.actions[j])
+    assert abs(c.u - u_star) < abs(loaded.policy.actions[j] - u_star)
+    assert abs(c.u - u_star) < 0.01
+    ex.shutdown()
