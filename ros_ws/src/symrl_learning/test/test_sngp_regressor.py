@@ -186,3 +186,13 @@ def test_named_variables_reach_the_exports():
                       **dict(SMALL, n_generations=300)).fit(X, y)
     assert m.to_dict()["variables"] == ["alpha[k]", "alpha[k-1]", "u[k]"]
     assert {s.name for s in m.to_sympy().free_symbols} <= {"alpha_{k}", "alpha_{k-1}", "u_{k}"}
+
+
+def test_early_stop_after_epochs_without_improvement():
+    X, y = known_problem()
+    m = SNGPRegressor(random_state=0, early_stop_epochs=2, **dict(SMALL, n_generations=20000, epoch_length=500))
+    m.fit(X, y)
+    assert rmse(m.predict(X), y) < 1e-8
+    assert m.n_epochs_done_ < 40  # an exact fit cannot improve: the run stops early
+    full = SNGPRegressor(random_state=0, **dict(SMALL, n_generations=2000, epoch_length=500)).fit(X, y)
+    assert full.n_epochs_done_ == 4
