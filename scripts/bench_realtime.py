@@ -35,7 +35,7 @@ from symrl_plants.dynamics import make_plant
 def compute_times(path: str, n_steps: int) -> np.ndarray:
     loaded = load_policy(path)
     plant = make_plant("arm" if loaded.plant == "pendulum" else loaded.plant)
-    window = RegressorWindow(loaded.layout)
+    window = RegressorWindow(loaded.layout, loaded.policy.input_delay)
     x = np.array(plant.default_state if plant.name == "hopper" else [np.pi, 0.0])
     u, times = 0.0, []
     for k in range(n_steps):
@@ -45,7 +45,8 @@ def compute_times(path: str, n_steps: int) -> np.ndarray:
         times.append(time.perf_counter() - t0)
         u = plant.saturate(d.u)
         x = plant.step(x, u)
-    return np.array(times[loaded.layout.ny :])  # timed decisions only, not the safe first ones
+    warmup = max(loaded.layout.ny, loaded.layout.nu) - 1 + loaded.policy.input_delay
+    return np.array(times[warmup:])  # timed decisions only, not the safe first ones
 
 
 def busy(stop):

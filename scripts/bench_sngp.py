@@ -243,6 +243,8 @@ def main(argv=None):
     ap.add_argument("--epoch-length", type=int, default=1000)
     ap.add_argument("--threads", type=int, default=2, help="climbs per epoch (authors: 2)")
     ap.add_argument("--population", type=int, default=500)
+    ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                    help="any other SNGPRegressor parameter (repeatable), e.g. --param n_transformed=20")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (results do not depend on it)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the runs")
     ap.add_argument("--data-seed", type=int, default=2019)
@@ -263,6 +265,9 @@ def main(argv=None):
         params = dict(population_size=args.population, n_generations=args.generations,
                       epoch_length=args.epoch_length, n_threads=args.threads, function_set=fset,
                       variable_names=names)
+        for item in args.param:
+            key, _, value = item.partition("=")
+            params[key] = json.loads(value)
         print(f"\n== {name}: {args.runs} runs, {args.generations} generations x {args.threads} climbs, "
               f"{len(Xt)} training rows", flush=True)
         runs = fit_runs(Xt, yt, Xv, yv, n_runs=args.runs, seed=args.seed, n_jobs=args.jobs, progress=True,

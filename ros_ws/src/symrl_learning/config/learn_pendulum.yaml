@@ -5,6 +5,11 @@ name: pendulum
 plant: pendulum
 topic: /measurement
 layout: {outputs: [alpha], ny: 2, nu: 2}   # xi = [alpha_k, alpha_k-1, u_k-1]
+# Not in the paper: the rig applies a set-point one sample after it arrives
+# (the emulator's default --delay-samples 1; set this to your rig's delay).
+# The model is fitted on u_applied, so it stays causal; the policy decides at
+# the regressor it predicts one step ahead through the input already on the way.
+input_delay: 1
 min_rows: 100
 split: {train_fraction: 0.6666666666666666, seed: 0}
 seed: 0

@@ -8,6 +8,7 @@ figures the evaluation prints.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,9 +26,18 @@ class Decision:
 
 
 def decide(policy: GreedyPolicy, window: RegressorWindow, safe_u: float = 0.0, refine: bool = False) -> Decision:
+    """The decision for the window's newest sample; it is recorded in the window as sent."""
+    d = _decide(policy, window, safe_u, refine)
+    window.sent(d.u)
+    return d
+
+
+def _decide(policy, window, safe_u, refine) -> Decision:
     if not window.full:
         return Decision(float(safe_u), -1, float("nan"), True)
     xi = window.regressor()
+    if window.input_delay:
+        xi = policy.ahead(xi[None], window.pending_inputs()[None])[0]
     q, _ = policy.q_values(xi)
     j = int(np.argmax(q[0]))
     if not np.isfinite(q[0, j]):
@@ -49,15 +59,22 @@ class Run:
     state: np.ndarray  # (N+1, n_states); physical runs only
 
 
-def run_physical(plant, policy: GreedyPolicy, x0, n_steps: int, safe_u: float = 0.0, refine: bool = False) -> Run:
-    """The policy on the physical dynamics, as the policy node would drive it."""
-    window = RegressorWindow(policy.layout)
+def run_physical(plant, policy: GreedyPolicy, x0, n_steps: int, safe_u: float = 0.0, refine: bool = False,
+                 plant_delay: int = 0) -> Run:
+    """The policy on the physical dynamics, as the policy node would drive it.
+
+    plant_delay: the plant applies each input that many samples late (a rig's
+    actuation delay; 0 before the first decision arrives), as the emulator does.
+    """
+    window = RegressorWindow(policy.layout, policy.input_delay)
     x = plant.check_state(x0)
     states, ys, us = [x], [plant.output(x)], []
+    on_the_way = deque([0.0] * plant_delay)
     u_applied = 0.0
     for k in range(n_steps):
         window.push(k, ys[-1], u_applied)
-        u_applied = plant.saturate(decide(policy, window, safe_u, refine).u)
+        on_the_way.append(plant.saturate(decide(policy, window, safe_u, refine).u))
+        u_applied = on_the_way.popleft()
         x = plant.step(x, u_applied)
         states.append(x)
         ys.append(plant.output(x))

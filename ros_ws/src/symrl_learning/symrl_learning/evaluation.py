@@ -66,6 +66,7 @@ def evaluate_starts(
     reach_within_s: float = 5.0,
     refine: bool = False,
     safe_u: float = 0.0,
+    plant_delay: int = 0,
 ) -> tuple[list[StartResult], list[Run]]:
     """The pure engine: the policy on the physical dynamics from each start."""
     spec = policy.reward.spec
@@ -73,7 +74,7 @@ def evaluate_starts(
     n = int(round(duration_s / plant.ts))
     results, runs = [], []
     for x0 in starts:
-        run = run_physical(plant, policy, x0, n, safe_u, refine)
+        run = run_physical(plant, policy, x0, n, safe_u, refine, plant_delay)
         m = metrics(run, out_i, spec.reference, tolerance, run_rewards(policy, run))
         if plant.name == "hopper":
             heur = heuristic_run(plant, x0, n)

@@ -154,7 +154,7 @@ def _vi_run(job):
     values = value_iteration(tr, s.gamma, s.n_iterations, fit_next, progress)
     out = []
     for j, v in enumerate(values):
-        policy = GreedyPolicy(lay, model, v, np.array(cfg.actions), reward, s.gamma)
+        policy = GreedyPolicy(lay, model, v, np.array(cfg.actions), reward, s.gamma, cfg.input_delay)
         out.append((j, _symbolic_score(policy, xi0, cfg.selection_horizon), v.to_dict()))
     return r, out
 
@@ -214,7 +214,8 @@ def physical_check(cfg: LearnConfig, loaded, report_dir: Path):
     if cfg.plant not in PLANTS or not cfg.check_states:
         return None
     plant = make_plant(cfg.plant)
-    results, runs = evaluate_starts(plant, loaded.policy, cfg.check_states, cfg.check_duration_s, cfg.check_tolerance)
+    results, runs = evaluate_starts(plant, loaded.policy, cfg.check_states, cfg.check_duration_s, cfg.check_tolerance,
+                                    plant_delay=cfg.input_delay)
     ref = cfg.reward.reference
     pick = [i for i, x in enumerate(cfg.check_states)][:4]
     plot_runs(report_dir / "physical_check.png",
@@ -382,7 +383,7 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1) -> dict:
     if value is None:
         raise LearnError("the best V-function is V_0 = 0; value iteration found nothing better")
     doc = policy_to_dict(cfg.plant, plant_ts, model, value, cfg.actions, cfg.value.gamma, cfg.reward,
-                         selection, provenance)
+                         selection, provenance, cfg.input_delay)
     save_policy(partial / "policy.json", doc)
     loaded = policy_from_dict(doc, str(partial / "policy.json"))
     # Every V-function, one JSON line each (run, iteration, reward, expression).

@@ -48,6 +48,7 @@ class LearnConfig:
     plant: str
     topic: str
     layout: NarxLayout
+    input_delay: int  # samples from a decision to its application on the plant
     min_rows: int
     train_fraction: float
     split_seed: int
@@ -197,6 +198,7 @@ def parse_config(doc: dict, source: str, preset: str | None = None) -> LearnConf
         plant=str(_get(doc, "plant", source)),
         topic=str(doc.get("topic", "/measurement")),
         layout=layout,
+        input_delay=_int(doc, "input_delay", source, 0, default=0),
         min_rows=_int(doc, "min_rows", source, 1, default=100),
         train_fraction=_float(split, "train_fraction", f"{source}.split", 0.05, 0.95, default=2 / 3),
         split_seed=_int(split, "seed", f"{source}.split", 0, default=0) if "seed" in split else 0,

@@ -5,6 +5,7 @@
      "model": {<a whole symrl.model/1 document, inline>},
      "value": {<SNGPRegressor.to_dict() of V over the regressor columns>},
      "actions": [-5, ..., 5], "gamma": 0.99,
+     "input_delay": 0,   # optional: samples from a decision to its application
      "reward": {"type": "quadratic_tracking", "output": "alpha", "reference": 0.785..., ...},
      "selection": {"cumulative_reward": ..., "run": r, "iteration": j, ...},
      "provenance": {...}}
@@ -47,7 +48,8 @@ class LoadedPolicy:
     doc: dict
 
 
-def policy_to_dict(plant, ts, model, value: SNGPRegressor, actions, gamma, reward_spec, selection, provenance):
+def policy_to_dict(plant, ts, model, value: SNGPRegressor, actions, gamma, reward_spec, selection, provenance,
+                   input_delay: int = 0):
     v = value.to_dict()
     if v.get("variables") != list(model.layout.regressors):
         raise ValueError(f"V-function variables {v.get('variables')} are not the regressors {list(model.layout.regressors)}")
@@ -59,6 +61,7 @@ def policy_to_dict(plant, ts, model, value: SNGPRegressor, actions, gamma, rewar
         "value": v,
         "actions": [float(a) for a in actions],
         "gamma": float(gamma),
+        "input_delay": int(input_delay),
         "reward": reward_spec.to_dict(),
         "selection": selection,
         "provenance": provenance,
@@ -99,11 +102,14 @@ def policy_from_dict(doc, path="<dict>", sha256: str = "") -> LoadedPolicy:
         raise ArtifactError(path, "gamma", f"must be a number in [0, 1], got {gamma!r}")
     if not isinstance(ts, (int, float)) or not (math.isfinite(ts) and ts > 0):
         raise ArtifactError(path, "ts", f"must be a positive number, got {ts!r}")
+    delay = doc.get("input_delay", 0)
+    if isinstance(delay, bool) or not isinstance(delay, int) or delay < 0:
+        raise ArtifactError(path, "input_delay", f"must be a whole number >= 0, got {delay!r}")
     try:
         reward = parse_reward(doc["reward"], "reward").bind(layout)
     except RewardError as err:
         raise ArtifactError(path, "reward", str(err)) from None
-    policy = GreedyPolicy(layout, model, value, actions, reward, float(gamma))
+    policy = GreedyPolicy(layout, model, value, actions, reward, float(gamma), delay)
     return LoadedPolicy(str(path), sha256, str(doc["plant"]), float(ts), layout, policy, doc)
 
 

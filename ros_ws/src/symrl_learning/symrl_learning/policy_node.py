@@ -67,10 +67,11 @@ class PolicyNode(Node):
     def install(self, loaded) -> None:
         check_policy_fits(loaded, self.plant or None)
         self.loaded = loaded
-        self.window = RegressorWindow(loaded.layout)
+        self.window = RegressorWindow(loaded.layout, loaded.policy.input_delay)
         self.get_logger().info(
             f"policy {loaded.path} (sha256 {loaded.sha256[:12]}): outputs {list(loaded.layout.outputs)}, "
-            f"{len(loaded.policy.actions)} actions, refine={'on' if self.refine else 'off'}"
+            f"{len(loaded.policy.actions)} actions, input delay {loaded.policy.input_delay}, "
+            f"refine={'on' if self.refine else 'off'}"
         )
 
     # --- control path --------------------------------------------------
@@ -123,10 +124,10 @@ class PolicyNode(Node):
                     request.path, "model.layout.outputs",
                     f"{list(loaded.layout.outputs)} do not fit the measured {list(self.names)}",
                 )
-            old_layout = self.loaded.layout
+            old = (self.loaded.layout, self.loaded.policy.input_delay)
             old_window = self.window
             self.install(loaded)
-            if loaded.layout == old_layout:
+            if (loaded.layout, loaded.policy.input_delay) == old:
                 self.window = old_window  # same regressors: keep acting without a gap
         except (ArtifactError, OSError) as err:
             response.success = False

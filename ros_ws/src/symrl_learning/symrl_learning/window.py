@@ -5,6 +5,11 @@ exactly the same regressors. It holds the last samples of one unbroken stretch
 (consecutive steps since a reset); a reset (step 0), a gap or a repeated step
 starts it afresh, and it is full once it has max(ny, nu) consecutive samples,
 the same rows the NARX data set starts from.
+
+With an actuation delay of d samples it also keeps the controller's last d
+decisions (``sent``): the inputs already on their way to the plant, which the
+policy predicts through. They count only within the stretch, so the window is
+full once d decisions (the safe inputs of the warm-up) have been sent in it.
 """
 
 from __future__ import annotations
@@ -17,17 +22,20 @@ from symrl_learning.narx import NarxLayout
 
 
 class RegressorWindow:
-    def __init__(self, layout: NarxLayout):
+    def __init__(self, layout: NarxLayout, input_delay: int = 0):
         self.layout = layout
+        self.input_delay = int(input_delay)
         self.need = max(layout.ny, layout.nu)
         self.y: deque = deque(maxlen=self.need)
         self.u_applied: deque = deque(maxlen=self.need)
+        self.pending: deque = deque(maxlen=self.input_delay)
         self.last_step: int | None = None
         self.breaks = 0  # resets and gaps seen
 
     def clear(self) -> None:
         self.y.clear()
         self.u_applied.clear()
+        self.pending.clear()
         self.last_step = None
 
     def push(self, step: int, y, u_applied: float) -> bool:
@@ -38,18 +46,27 @@ class RegressorWindow:
                 self.breaks += 1
             self.y.clear()
             self.u_applied.clear()
+            self.pending.clear()
         self.y.append(np.asarray(y, dtype=float))
         self.u_applied.append(float(u_applied))
         self.last_step = int(step)
         return fresh
 
+    def sent(self, u: float) -> None:
+        """The controller sent u for the newest sample (kept only with an input delay)."""
+        self.pending.append(float(u))
+
     @property
     def full(self) -> bool:
-        return len(self.y) == self.need
+        return len(self.y) == self.need and len(self.pending) == self.input_delay
+
+    def pending_inputs(self) -> np.ndarray:
+        """u_k .. u_{k+d-1}: the decisions sent and not yet applied, oldest first."""
+        return np.array(self.pending, dtype=float)
 
     def regressor(self) -> np.ndarray:
         """xi_k of the newest sample; only valid when full."""
-        if not self.full:
+        if len(self.y) != self.need:
             raise ValueError(f"window has {len(self.y)} of {self.need} samples")
         lay = self.layout
         ys = list(self.y)[::-1]  # newest first: y_k, y_{k-1}, ...

@@ -199,3 +199,35 @@ def test_refine_mode_publishes_the_continuous_optimum_between_actions(rclpy_cont
     assert abs(c.u - u_star) < abs(loaded.policy.actions[j] - u_star)
     assert abs(c.u - u_star) < 0.01
     ex.shutdown()
+
+
+def test_a_delayed_policy_decides_at_the_predicted_regressor(rclpy_context, spin_until, tmp_path):
+    path = write_policy(tmp_path / "policy.json")
+    doc = json.loads(path.read_text())
+    doc["input_delay"] = 1
+    path.write_text(json.dumps(doc))
+    node = PolicyNode(context=rclpy_context, parameter_overrides=[Parameter("policy", value=str(path))])
+    rig = Rig(rclpy_context)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    ex.add_node(rig)
+    assert spin_until(ex, lambda: node.pub.get_subscription_count() > 0 and rig.pub.get_subscription_count() > 0, 10)
+    sent = []
+    for k, (alpha, u_applied) in enumerate([(0.1, 0.0), (0.12, 0.0), (0.2, 0.0), (0.3, 0.0)]):
+        n = len(rig.cmds)
+        rig.send(k, alpha, u_applied)
+        assert spin_until(ex, lambda: len(rig.cmds) > n, 5.0)
+        sent.append(rig.cmds[-1].u)
+    assert sent[0] == 0.0  # warm-up: the safe input, which is then on the way
+    pol = load_policy(path).policy
+    # At step 2 the input over [2, 3] is the one sent at 1: predict through it, then decide.
+    xi = pol.ahead(np.array([[0.2, 0.12, 0.0]]), np.array([[sent[1]]]))
+    assert sent[2] == pol.action(xi)
+    assert sent[2] != pol.action(np.array([0.2, 0.12, 0.0]))  # it does differ from acting on xi_k
+    ex.shutdown()
+    node.destroy_node()
+    rig.destroy_node()
+    doc["input_delay"] = -1
+    path.write_text(json.dumps(doc))
+    with pytest.raises(ArtifactError, match="input_delay"):
+        PolicyNode(context=rclpy_context, parameter_overrides=[Parameter("policy", value=str(path))])
