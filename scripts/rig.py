@@ -40,6 +40,8 @@ from symrl_learning.policy_file import load_policy
 from symrl_learning.processes import NodeDied, NodeGroup, executable, ros_args
 
 REFERENCE = math.pi / 4
+DRIVER_FIGURES = ("latency_p50_ms", "latency_p99_ms", "latency_max_ms", "latency_samples", "frame_rate_hz",
+                  "lost_frames", "crc_errors", "host_watchdog_trips", "device_watchdog_trips")
 
 
 def wait_for(path: Path, group: NodeGroup, timeout_s: float = 20.0) -> None:
@@ -52,10 +54,11 @@ def wait_for(path: Path, group: NodeGroup, timeout_s: float = 20.0) -> None:
 
 
 class Listener:
-    """Measurements of the driver, in this process."""
+    """Measurements of the driver, and its latest diagnostics, in this process."""
 
     def __init__(self):
         import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.node import Node
         from symrl_msgs.msg import Measurement
 
@@ -63,7 +66,15 @@ class Listener:
         self.rclpy = rclpy
         self.node = Node("rig_listener")
         self.samples: list = []
+        self.driver: dict = {}  # the driver's newest diagnostic values
         self.node.create_subscription(Measurement, "measurement", self.samples.append, 100)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 10)
+
+    def on_diagnostics(self, msg) -> None:
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if "latency_p99_ms" in values:
+                self.driver = values
 
     def record(self, seconds: float, group: NodeGroup) -> list:
         self.samples.clear()
@@ -197,6 +208,7 @@ def main(argv=None) -> int:
             listener.close()
         if side is not None:
             side.close()
+    driver = {k: listener.driver.get(k) for k in DRIVER_FIGURES}
     res_d = rows(loaded, discrete, 0.1, 5.0)
     res_r = rows(loaded, refined, 0.1, 5.0)
     for label, runs in (("discrete", discrete), ("refined", refined)):
@@ -205,11 +217,13 @@ def main(argv=None) -> int:
                   title=f"pendulum rig ({'emulator' if side else args.port}), {label} policy", u_label="u [V]")
     report = "\n".join([summary_markdown(summary), "## Live control through the driver", "",
                         table("Discrete policy", res_d), table("Continuous refinement", res_r),
+                        "### Driver (its last diagnostics)", "",
+                        ", ".join(f"{k} {v}" for k, v in driver.items()), "",
                         f"Total time {time.monotonic() - t0:.0f} s. Bag {out / 'bag'}; artifacts {out / 'learn'}; "
                         f"plots {out}/fig8_*.png."])
     (out / "report.md").write_text(report + "\n", encoding="utf-8")
     write_json_atomic(out / "results.json", {"discrete": res_d, "refined": res_r, "learn": summary,
-                                             "device": "emulator" if side else args.port})
+                                             "device": "emulator" if side else args.port, "driver": driver})
     print(report)
     return 0
 

@@ -37,5 +37,7 @@ def test_rig_workflow_on_the_emulator(ros_domain, tmp_path):
     load_policy(out / "learn" / "policy.json")
     results = json.loads((out / "results.json").read_text())
     assert len(results["discrete"]) == len(results["refined"]) == 2
+    # The driver's own latency figures, from its diagnostics during live control.
+    assert float(results["driver"]["latency_p99_ms"]) > 0 and int(results["driver"]["latency_samples"]) > 0
     assert "Live control through the driver" in res.stdout
     assert (out / "fig8_discrete.png").exists() and (out / "fig8_refined.png").exists()
