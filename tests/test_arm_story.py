@@ -5,7 +5,9 @@ plant_sim, excitation, recorder and policy nodes as processes.
 """
 
 import json
+import signal
 import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -98,3 +100,29 @@ def test_learner_refuses_bad_bags_and_configs(story, tmp_path, capsys):
     # An existing output is never overwritten.
     assert learn_main([bag, "--config", cfg, "--preset", "tiny", "--out", str(out / "learn")]) == 2
     assert "exists" in capsys.readouterr().err
+
+
+def test_ctrl_c_stops_the_learner_at_once_and_leaves_nothing_finished(story, tmp_path):
+    out, _ = story
+    exe = ROOT / "ros_ws" / "install" / "symrl_learning" / "lib" / "symrl_learning" / "learn"
+    log = tmp_path / "learn.log"
+    with open(log, "w") as f:
+        proc = subprocess.Popen([str(exe), str(out / "bag"), "--config", str(CONFIG / "learn_arm.yaml"),
+                                 "--preset", "demo", "--jobs", "2", "--out", str(tmp_path / "o")],
+                                stdout=f, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 60
+        while "[model alpha]" not in log.read_text() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert proc.poll() is None, log.read_text()
+        time.sleep(1.0)  # the worker processes are busy with runs now
+        proc.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        rc = proc.wait(timeout=30)
+        stopped_in = time.monotonic() - t0
+    finally:
+        proc.kill()
+    # A demo-preset model run takes ~15 s and 4 are queued: waiting for them would take far longer.
+    assert rc == 130 and stopped_in < 10, (rc, stopped_in, log.read_text())
+    assert "interrupted" in log.read_text()
+    assert not (tmp_path / "o").exists()

@@ -24,10 +24,12 @@ import math
 import multiprocessing as mp
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +41,7 @@ from symrl_learning.learn_config import ConfigError, LearnConfig, SearchSettings
 from symrl_learning.narx import NarxData, NarxError, build_dataset, split_episodes
 from symrl_learning.policy_file import policy_from_dict, policy_to_dict, save_policy
 from symrl_learning.progress import Progress, fmt_duration
-from symrl_learning.sngp import SNGPRegressor, fit_runs
+from symrl_learning.sngp import SNGPRegressor, fit_runs, worker_pool
 from symrl_learning.vi import transitions, value_iteration
 
 PAPER = {  # the paper's figures, for the report
@@ -174,11 +176,9 @@ def run_value_iteration(cfg: LearnConfig, model: SymbolicModel, xi: np.ndarray, 
             best = max(best, max(o[1] for o in out))
             bar.update(done, f"runs {r + 1}/{s.n_runs}, best reward {best:.4g}")
         return results
-    methods = mp.get_all_start_methods()
-    ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
     with mp.Manager() as manager:
         queue = manager.Queue()
-        with ProcessPoolExecutor(max_workers=min(jobs, s.n_runs), mp_context=ctx) as pool:
+        with worker_pool(min(jobs, s.n_runs)) as pool:
             futures = [pool.submit(_vi_run, (r, seed, model, cfg, xi, queue)) for r, seed in enumerate(seeds)]
             pending = set(futures)
             iterations = 0
@@ -413,6 +413,26 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1) -> dict:
     return summary
 
 
+@contextmanager
+def _interrupt_on_signals():
+    """SIGINT and SIGTERM stop learn the same way (KeyboardInterrupt: workers
+    stopped, OUT.partial left unfinished), even when SIGINT came in ignored,
+    as it does for a background job of a non-interactive shell."""
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="learn", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("bags", nargs="+", help="rosbag2 MCAP bag directories")
@@ -428,7 +448,8 @@ def main(argv=None):
             from dataclasses import replace
 
             cfg = replace(cfg, seed=args.seed)
-        summary = learn(args.bags, cfg, Path(args.out), max(1, args.jobs))
+        with _interrupt_on_signals():
+            summary = learn(args.bags, cfg, Path(args.out), max(1, args.jobs))
     except (ConfigError, BagError, NarxError, LearnError, ArtifactError) as err:
         print(f"learn: error: {err}", file=sys.stderr)
         return 2

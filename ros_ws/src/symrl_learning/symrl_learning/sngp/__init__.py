@@ -19,7 +19,7 @@ from .expression import ExpressionError, parse, to_text
 from .functions import ARM_SET, FUNCTIONS, HOPPER_SET, resolve_function_set
 from .model import ModelDictError, SymbolicExpression
 from .regressor import SNGPRegressor
-from .runs import RunsResult, fit_runs, rmse, run_seeds, select_best
+from .runs import RunsResult, fit_runs, rmse, run_seeds, select_best, worker_pool
 
 __all__ = [
     "ARM_SET",
@@ -31,6 +31,7 @@ __all__ = [
     "SNGPRegressor",
     "SymbolicExpression",
     "fit_runs",
+    "worker_pool",
     "parse",
     "resolve_function_set",
     "rmse",

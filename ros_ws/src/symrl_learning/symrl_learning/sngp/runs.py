@@ -12,11 +12,39 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .regressor import SNGPRegressor
+
+
+@contextmanager
+def worker_pool(n_jobs: int):
+    """A process pool that an interrupt or error stops at once.
+
+    The plain ``with ProcessPoolExecutor()`` exit waits for every queued run,
+    so Ctrl-C (or SIGINT from an orchestrator) would go on for minutes; here
+    the queued runs are cancelled and the busy workers terminated. Not fork:
+    the caller may be a ROS node with live threads.
+    """
+    import multiprocessing as mp
+
+    methods = mp.get_all_start_methods()
+    ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+    pool = ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx)
+    try:
+        yield pool
+    except BaseException:
+        workers = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in workers:
+            proc.terminate()
+        for proc in workers:
+            proc.join(timeout=5)
+        raise
+    pool.shutdown(wait=True)
 
 
 def run_seeds(seed: int, n_runs: int) -> list[int]:
@@ -145,12 +173,7 @@ def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, progre
         for done, job in enumerate(jobs, 1):
             finished(_one_run(job), done)
     else:
-        import multiprocessing as mp
-
-        # Not fork: the caller may be a ROS node with live threads.
-        methods = mp.get_all_start_methods()
-        ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
-        with ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx) as pool:
+        with worker_pool(n_jobs) as pool:
             futures = [pool.submit(_one_run, job) for job in jobs]
             for done, fut in enumerate(as_completed(futures), 1):
                 finished(fut.result(), done)
