@@ -86,7 +86,8 @@ def test_learner_refuses_bad_bags_and_configs(story, tmp_path, capsys):
         ([bag, "--config", cfg, "--preset", "huge"], "no preset 'huge'"),
     ]
     for name, edit, why in (("reward.yaml", ("reward", "output", "beta"), "'beta' is not an output"),
-                            ("topic.yaml", (None, "topic", "/elsewhere"), "no topic /elsewhere")):
+                            ("topic.yaml", (None, "topic", "/elsewhere"), "no topic /elsewhere"),
+                            ("delay.yaml", (None, "input_delay", -1), "input_delay: must be an integer >= 0")):
         doc = yaml.safe_load(Path(cfg).read_text())
         section, key, value = edit
         (doc[section] if section else doc)[key] = value

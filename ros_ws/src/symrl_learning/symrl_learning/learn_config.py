@@ -1,6 +1,7 @@
 """The learner's configuration file (format symrl.learn/1). No ROS.
 
-A config names the NARX layout, the SNGP settings of the process model and of
+A config names the NARX layout, the plant's actuation delay (``input_delay``,
+samples from a decision to its application; default 0), the SNGP settings of the process model and of
 value iteration (with an optional ``value.domain``: the output range whose
 samples value iteration uses), the action set, the reward (data), the selection starts and
 the physical check; ``presets`` hold named overrides (e.g. ``small``) merged
