@@ -56,6 +56,7 @@ def busy(stop):
 
 def ros_loop(policy: str, seconds: float, loaded_cores: int):
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.node import Node
     from symrl_msgs.msg import Command, Measurement
 
@@ -63,7 +64,7 @@ def ros_loop(policy: str, seconds: float, loaded_cores: int):
     burners = [mp.Process(target=busy, args=(stop,), daemon=True) for _ in range(loaded_cores)]
     for b in burners:
         b.start()
-    meas, cmds = {}, {}
+    meas, cmds, diag = {}, {}, {}
     try:
         with NodeGroup() as group:
             group.start("policy", [executable("symrl_learning", "policy"), *ros_args(policy=policy)])
@@ -76,6 +77,13 @@ def ros_loop(policy: str, seconds: float, loaded_cores: int):
 
             node.create_subscription(Measurement, "measurement", lambda m: meas.setdefault(m.step, stamp(m)), 100)
             node.create_subscription(Command, "command", lambda c: cmds.setdefault(c.step, stamp(c)), 100)
+
+            def on_diag(msg):  # the policy node's own counts: what it answered, what it missed
+                for st in msg.status:
+                    if st.name.endswith(": policy"):
+                        diag.update({kv.key: kv.value for kv in st.values})
+
+            node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
             t_end = time.monotonic() + seconds + 2.0
             while time.monotonic() < t_end:
                 rclpy.spin_once(node, timeout_sec=0.05)
@@ -91,7 +99,7 @@ def ros_loop(policy: str, seconds: float, loaded_cores: int):
     lat = np.array([cmds[s] - meas[s] for s in steps if s in cmds])
     missing = sum(1 for s in steps if s not in cmds)
     late = int(np.count_nonzero(lat > ts))
-    return lat, missing + late, len(steps)
+    return lat, missing + late, len(steps), missing, diag
 
 
 def main():
@@ -112,12 +120,14 @@ def main():
                   f"(target p99 < 1 ms: {'met' if p99 < 1 else 'NOT met'})")
     cores = max(1, (os.cpu_count() or 2) - 1)
     for label, load in (("idle", 0), (f"{cores} other core(s) loaded", cores)):
-        lat, misses, n = ros_loop(args.arm, args.seconds, load)
+        lat, misses, n, missing, diag = ros_loop(args.arm, args.seconds, load)
         lat_ms = lat * 1e3
         p50, p99 = np.percentile(lat_ms, [50, 99])
         print(f"ROS realtime loop, arm Ts 0.05 s, {args.seconds:.0f} s, {label}: {n} steps, latency "
               f"p50 {p50:.2f} ms p99 {p99:.2f} ms max {lat_ms.max():.2f} ms, deadline misses {misses} "
               f"(target p99 < 5 ms, no misses: {'met' if p99 < 5 and misses == 0 else 'NOT met'})")
+        print(f"  of which no command seen: {missing}; the policy node's own count: {diag.get('steps')} steps "
+              f"answered, {diag.get('deadline_misses')} over Ts, compute p99 {diag.get('compute_p99_ms')} ms")
     sys.stdout.flush()
 
 
