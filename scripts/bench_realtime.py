@@ -35,7 +35,7 @@ from symrl_plants.dynamics import make_plant
 def compute_times(path: str, n_steps: int) -> np.ndarray:
     loaded = load_policy(path)
     plant = make_plant("arm" if loaded.plant == "pendulum" else loaded.plant)
-    window = RegressorWindow(loaded.layout, loaded.policy.input_delay)
+    window = RegressorWindow.for_policy(loaded.policy)
     x = np.array(plant.default_state if plant.name == "hopper" else [np.pi, 0.0])
     u, times = 0.0, []
     for k in range(n_steps):

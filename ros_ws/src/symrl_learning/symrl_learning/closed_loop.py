@@ -66,7 +66,7 @@ def run_physical(plant, policy: GreedyPolicy, x0, n_steps: int, safe_u: float = 
     plant_delay: the plant applies each input that many samples late (a rig's
     actuation delay; 0 before the first decision arrives), as the emulator does.
     """
-    window = RegressorWindow(policy.layout, policy.input_delay)
+    window = RegressorWindow.for_policy(policy)
     x = plant.check_state(x0)
     states, ys, us = [x], [plant.output(x)], []
     on_the_way = deque([0.0] * plant_delay)

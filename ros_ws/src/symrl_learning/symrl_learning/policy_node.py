@@ -67,7 +67,7 @@ class PolicyNode(Node):
     def install(self, loaded) -> None:
         check_policy_fits(loaded, self.plant or None)
         self.loaded = loaded
-        self.window = RegressorWindow(loaded.layout, loaded.policy.input_delay)
+        self.window = RegressorWindow.for_policy(loaded.policy)
         self.get_logger().info(
             f"policy {loaded.path} (sha256 {loaded.sha256[:12]}): outputs {list(loaded.layout.outputs)}, "
             f"{len(loaded.policy.actions)} actions, input delay {loaded.policy.input_delay}, "

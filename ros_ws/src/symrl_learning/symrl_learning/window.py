@@ -32,6 +32,11 @@ class RegressorWindow:
         self.last_step: int | None = None
         self.breaks = 0  # resets and gaps seen
 
+    @classmethod
+    def for_policy(cls, policy) -> "RegressorWindow":
+        """The window a GreedyPolicy acts on: its layout and its input delay."""
+        return cls(policy.layout, policy.input_delay)
+
     def clear(self) -> None:
         self.y.clear()
         self.u_applied.clear()

@@ -46,7 +46,7 @@ def policy(delay=0):
 
 def test_the_window_fills_once_the_delayed_decisions_are_known():
     pol = policy(delay=2)
-    w = RegressorWindow(pol.layout, 2)
+    w = RegressorWindow.for_policy(pol)
     safe = []
     for k in range(4):
         w.push(k, [0.5], 0.0)
