@@ -3,8 +3,11 @@
 
 Starts the installed plant_sim (lockstep) and a controller as separate
 processes (the excitation node with a random-every-step protocol, or the
-policy node on a given policy.json), listens to the measurements in this
-process, and reports steps/s between the first and the last measurement.
+policy node on a given policy.json), and reports steps/s from the step
+numbers of the measurements it samples in this process. It samples (the
+newest measurement every 20 ms, best effort) rather than taking every one:
+on 2 cores a listener taking all of them used 0.3-0.4 ms of CPU per step,
+a third of the budget of the two nodes it measures.
 
   source scripts/env.sh
   python scripts/bench_lockstep.py --plant hopper --steps 5000
@@ -24,6 +27,7 @@ from pathlib import Path
 
 import rclpy
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from symrl_msgs.msg import Measurement
 
 from symrl_plants.dynamics import make_plant
@@ -42,16 +46,19 @@ def exe(pkg: str, name: str) -> str:
 class Counter(Node):
     def __init__(self):
         super().__init__("bench_counter")
-        self.n = 0
-        self.first = self.last = None
-        self.create_subscription(Measurement, "measurement", self.on_meas, 1000)
+        self.first = self.last = None  # (step, perf_counter time it was taken)
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.create_subscription(Measurement, "measurement", self.on_meas, qos)
 
     def on_meas(self, msg):
-        now = time.perf_counter()
+        seen = (msg.step, time.perf_counter())
         if self.first is None:
-            self.first = now
-        self.last = now
-        self.n += 1
+            self.first = seen
+        self.last = seen
+
+    @property
+    def steps(self) -> int:
+        return 0 if self.first is None else self.last[0] - self.first[0]
 
 
 def main():
@@ -84,8 +91,9 @@ def main():
                  subprocess.Popen(ctl, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
         try:
             deadline = time.monotonic() + 120
-            while counter.n < args.steps and time.monotonic() < deadline:
+            while counter.steps < args.steps and time.monotonic() < deadline:
                 rclpy.spin_once(counter, timeout_sec=0.1)
+                time.sleep(0.02)
         finally:
             for p in procs:
                 if p.poll() is None:
@@ -97,11 +105,11 @@ def main():
                     p.kill()
             counter.destroy_node()
             rclpy.try_shutdown()
-    if counter.n < 2:
+    if counter.steps < 1:
         sys.exit("no measurements received")
-    rate = (counter.n - 1) / (counter.last - counter.first)
+    rate = counter.steps / (counter.last[1] - counter.first[1])
     controller = "policy node" if args.policy else "excitation node"
-    print(f"{args.plant} lockstep over ROS with the {controller}: {counter.n} steps, "
+    print(f"{args.plant} lockstep over ROS with the {controller}: {counter.steps} steps, "
           f"{rate:.0f} steps/s ({rate * plant.ts:.2f}x real time at Ts {plant.ts} s); target >= 1000 steps/s")
 
 

@@ -7,7 +7,8 @@
 2. ROS loop: plant_sim (realtime, Ts 0.05 s) and the policy node as processes
    for --seconds; measurement-to-command latency read off the header stamps
    (plant publish -> policy publish, one clock), p50 / p99 / max, and deadline
-   misses (a step whose command came later than Ts, or never); once on an idle
+   misses (a step whose command came later than Ts, or never), counted from
+   the first command the listener sees (discovery); once on an idle
    machine and once with the other cores loaded by busy processes.
 
   source scripts/env.sh
@@ -94,7 +95,12 @@ def ros_loop(policy: str, seconds: float, loaded_cores: int):
         stop.set()
         for b in burners:
             b.join(timeout=2)
-    steps = sorted(meas)[2:-2]  # skip the start and the cut-off end
+    # From the first step whose command this listener saw: its subscription to
+    # the policy's commands matches later than the one to the plant's
+    # measurements (about 3 s here), and before that every step would count
+    # as a miss of the listener's, not of the loop's. Skip the cut-off end too.
+    first = min(cmds) if cmds else max(meas, default=0) + 1
+    steps = [s for s in sorted(meas)[:-2] if s >= first]
     ts = 0.05
     lat = np.array([cmds[s] - meas[s] for s in steps if s in cmds])
     missing = sum(1 for s in steps if s not in cmds)
@@ -127,7 +133,8 @@ def main():
               f"p50 {p50:.2f} ms p99 {p99:.2f} ms max {lat_ms.max():.2f} ms, deadline misses {misses} "
               f"(target p99 < 5 ms, no misses: {'met' if p99 < 5 and misses == 0 else 'NOT met'})")
         print(f"  of which no command seen: {missing}; the policy node's own count: {diag.get('steps')} steps "
-              f"answered, {diag.get('deadline_misses')} over Ts, compute p99 {diag.get('compute_p99_ms')} ms")
+              f"answered, {diag.get('deadline_misses')} over Ts, compute p99 {diag.get('compute_p99_ms')} ms, "
+              f"window breaks {diag.get('window_breaks')}, safe inputs {diag.get('safe_inputs')}")
     sys.stdout.flush()
 
 

@@ -118,7 +118,12 @@ def load_policy(path) -> LoadedPolicy:
     path = Path(path)
     doc = read_json(path)
     sha = hashlib.sha256(path.read_bytes()).hexdigest()
-    return policy_from_dict(doc, str(path), sha)
+    loaded = policy_from_dict(doc, str(path), sha)
+    # One decision now: the first call of the compiled evaluator (sngp/program.py)
+    # loads it, about 0.3 s, which must not fall on a controller's first step.
+    lay = loaded.policy.layout
+    loaded.policy.q_values(lay.at_rest(np.zeros(len(lay.outputs))))
+    return loaded
 
 
 def check_policy_fits(loaded: LoadedPolicy, plant: str | None) -> None:

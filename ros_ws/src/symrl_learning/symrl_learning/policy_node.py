@@ -16,11 +16,16 @@ Parameters:
 
 Service ``load_policy`` (symrl_msgs/srv/LoadPolicy) swaps the policy between two
 measurements; a bad or mismatched file leaves the old one running.
+
+Run as an executable, the measurement subscription is served on the main
+thread by symrl_plants.control_path (a bare wait set, for the hopper's
+1000 steps/s in lockstep), everything else on an executor thread.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections import deque
 
@@ -32,6 +37,7 @@ from rclpy.node import Node
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import LoadPolicy
 
+from symrl_plants import control_path
 from symrl_plants.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 from symrl_learning.artifacts import ArtifactError
 from symrl_learning.policy_file import check_policy_fits, load_policy
@@ -51,6 +57,9 @@ class PolicyNode(Node):
             raise ValueError("parameter 'policy' (path of a policy.json) is required")
         if not math.isfinite(self.safe_input):
             raise ValueError(f"parameter safe_input must be finite, got {self.safe_input}")
+        # The control path (on_measurement) runs on the main thread, the rest on an
+        # executor thread (control_path.py); this lock keeps them apart.
+        self.lock = threading.Lock()
         self.install(load_policy(path))
 
         self.names: tuple[str, ...] | None = None
@@ -59,7 +68,8 @@ class PolicyNode(Node):
         self.last_value = float("nan")
 
         self.pub = self.create_publisher(Command, "command", COMMAND_QOS)
-        self.sub = self.create_subscription(Measurement, "measurement", self.on_measurement, MEASUREMENT_SUB_QOS)
+        self.sub = self.create_subscription(Measurement, "measurement", self.on_measurement, MEASUREMENT_SUB_QOS,
+                                            callback_group=control_path.ControlPathGroup())
         self.srv = self.create_service(LoadPolicy, "load_policy", self.on_load_policy)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.diag_timer = self.create_timer(period, self.publish_diagnostics)
@@ -124,11 +134,12 @@ class PolicyNode(Node):
                     request.path, "model.layout.outputs",
                     f"{list(loaded.layout.outputs)} do not fit the measured {list(self.names)}",
                 )
-            old = (self.loaded.layout, self.loaded.policy.input_delay)
-            old_window = self.window
-            self.install(loaded)
-            if (loaded.layout, loaded.policy.input_delay) == old:
-                self.window = old_window  # same regressors: keep acting without a gap
+            with self.lock:  # between two measurements
+                old = (self.loaded.layout, self.loaded.policy.input_delay)
+                old_window = self.window
+                self.install(loaded)
+                if (loaded.layout, loaded.policy.input_delay) == old:
+                    self.window = old_window  # same regressors: keep acting without a gap
         except (ArtifactError, OSError) as err:
             response.success = False
             response.message = str(err)
@@ -140,26 +151,29 @@ class PolicyNode(Node):
 
     # --- diagnostics ---------------------------------------------------
     def publish_diagnostics(self) -> None:
-        times = np.array(self.compute_s) * 1e3
+        with self.lock:
+            times = np.array(self.compute_s) * 1e3
+            counts = dict(self.counts)
+            loaded, breaks, last_value = self.loaded, self.window.breaks, self.last_value
         p50, p99 = (np.percentile(times, [50, 99]) if len(times) else (math.nan, math.nan))
         values = {
             "compute_p50_ms": f"{p50:.4f}",
             "compute_p99_ms": f"{p99:.4f}",
-            "deadline_s": f"{self.loaded.ts}",
-            "value_estimate": f"{self.last_value:.6g}",
-            "policy_file": str(self.loaded.path),
-            "policy_sha256": self.loaded.sha256,
+            "deadline_s": f"{loaded.ts}",
+            "value_estimate": f"{last_value:.6g}",
+            "policy_file": str(loaded.path),
+            "policy_sha256": loaded.sha256,
             "refine": str(self.refine),
-            "window_breaks": str(self.window.breaks),
-            **{k: str(v) for k, v in self.counts.items()},
+            "window_breaks": str(breaks),
+            **{k: str(v) for k, v in counts.items()},
         }
-        bad = self.counts["refused_nonfinite"] or self.counts["refused_names"]
-        level = DiagnosticStatus.WARN if bad or self.counts["deadline_misses"] else DiagnosticStatus.OK
+        bad = counts["refused_nonfinite"] or counts["refused_names"]
+        level = DiagnosticStatus.WARN if bad or counts["deadline_misses"] else DiagnosticStatus.OK
         status = DiagnosticStatus(
             level=level,
             name=f"{self.get_name()}: policy",
             message="refusing measurements" if bad else "running",
-            hardware_id=self.plant or self.loaded.plant,
+            hardware_id=self.plant or loaded.plant,
             values=[KeyValue(key=k, value=v) for k, v in values.items()],
         )
         arr = DiagnosticArray(status=[status])
@@ -172,7 +186,7 @@ def main(args=None):
     node = None
     try:
         node = PolicyNode()
-        rclpy.spin(node)
+        control_path.spin(node, node.sub, node.lock)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as err:  # bad parameters or policy file (ArtifactError)

@@ -16,11 +16,15 @@ Parameters:
   publish_clock    publish /clock (sim time), for nodes on use_sim_time
 
 The physics lives in symrl_plants.dynamics; this node only adapts it to ROS.
+Run as an executable, the command subscription is served on the main thread
+by control_path.py (for the hopper's 1000 steps/s in lockstep), the timers
+and the reset service on an executor thread.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 import rclpy
@@ -31,6 +35,7 @@ from rosgraph_msgs.msg import Clock
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
 
+from symrl_plants import control_path
 from symrl_plants.dynamics import Plant, make_plant
 from symrl_plants.qos import COMMAND_QOS, MEASUREMENT_PUB_QOS
 
@@ -68,7 +73,11 @@ class PlantSim(Node):
         )
 
         self.pub = self.create_publisher(Measurement, "measurement", MEASUREMENT_PUB_QOS)
-        self.sub = self.create_subscription(Command, "command", self.on_command, COMMAND_QOS)
+        # on_command runs on the main thread (control_path.py), the timers and
+        # the reset service on an executor thread; the lock keeps them apart.
+        self.lock = threading.Lock()
+        self.sub = self.create_subscription(Command, "command", self.on_command, COMMAND_QOS,
+                                            callback_group=control_path.ControlPathGroup())
         self.reset_srv = self.create_service(Reset, "reset", self.on_reset)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self.publish_clock else None
 
@@ -134,28 +143,31 @@ class PlantSim(Node):
             self.timeout_timer.reset()
 
     def on_tick(self) -> None:
-        if self.pending_first:
-            self.pending_first = False
-        else:
-            self._advance()
-        self._publish()
+        with self.lock:
+            if self.pending_first:
+                self.pending_first = False
+            else:
+                self._advance()
+            self._publish()
 
     def on_lockstep_start_check(self) -> None:
         if self.pub.get_subscription_count() < self.wait_for_subscribers:
             return
-        self.start_timer.cancel()
-        self.started = True
-        self._publish()
-        self.timeout_timer.reset()
+        with self.lock:
+            self.start_timer.cancel()
+            self.started = True
+            self._publish()
+            self.timeout_timer.reset()
 
     def on_lockstep_timeout(self) -> None:
-        self.get_logger().warn(
-            f"no command for step {self.k} within {self.lockstep_timeout} s; "
-            f"holding u={self.u}",
-            throttle_duration_sec=5.0,
-        )
-        self._advance()
-        self._publish()
+        with self.lock:
+            self.get_logger().warn(
+                f"no command for step {self.k} within {self.lockstep_timeout} s; "
+                f"holding u={self.u}",
+                throttle_duration_sec=5.0,
+            )
+            self._advance()
+            self._publish()
 
     def on_reset(self, request: Reset.Request, response: Reset.Response):
         try:
@@ -169,14 +181,15 @@ class PlantSim(Node):
             response.message = str(err)
             self.get_logger().warn(f"reset refused: {err}")
             return response
-        self._begin_episode(state)
-        if self.mode == "lockstep" and self.started:
-            self.timeout_timer.cancel()
-            self._publish()
-            self.timeout_timer.reset()
-        elif self.mode == "realtime":
-            self.pending_first = False
-            self._publish()
+        with self.lock:
+            self._begin_episode(state)
+            if self.mode == "lockstep" and self.started:
+                self.timeout_timer.cancel()
+                self._publish()
+                self.timeout_timer.reset()
+            elif self.mode == "realtime":
+                self.pending_first = False
+                self._publish()
         response.success = True
         response.message = f"reset to {state.tolist()}"
         return response
@@ -187,7 +200,7 @@ def main(args=None):
     node = None
     try:
         node = PlantSim()
-        rclpy.spin(node)
+        control_path.spin(node, node.sub, node.lock)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as err:

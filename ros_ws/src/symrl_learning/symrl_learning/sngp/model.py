@@ -87,11 +87,8 @@ class SymbolicExpression:
         X = np.asarray(X, dtype=float)
         if X.ndim != 2 or X.shape[1] != self.n_vars:
             raise ValueError(f"X must have shape (n, {self.n_vars}), got {X.shape}")
-        out = np.full(X.shape[0], float(self.intercept))
         # Elementwise sums in a fixed order, not BLAS: same bits on any machine and layout.
-        for c, v in zip(self.coef, self.program.run(X)):
-            out = out + float(c) * v
-        return out
+        return self.program.linear(X, self.intercept, self.coef)
 
     def to_sympy(self, symbols=None):
         import sympy

@@ -6,26 +6,81 @@ more in Python and numpy call overhead than in arithmetic, and the policy node
 evaluates a model and a V-function on every measurement.
 
 A Program lists the distinct nodes of all features once, in dependency order,
-as single numpy ufunc calls writing into the rows of one preallocated array,
-without the clips. The clips change nothing as long as no value reaches
+as opcodes writing into the rows of one preallocated array, without the clips,
+and runs them in one compiled loop (numba): the hopper's policy is about 500
+operations per decision, which cost 0.35 us each as numpy calls on 5 rows
+and a few ns each here. The clips change nothing as long as no value reaches
 LIMIT in magnitude (then every clip is the identity, and every other operation
-is the same IEEE arithmetic in the same order), so one check of the whole
-array after the run decides: if any value, intermediate ones included, is not
-finite or exceeds LIMIT, the result is recomputed by ``evaluate``. Either way
-the output is bit for bit what ``evaluate`` gives.
+is the same IEEE arithmetic in the same order: no fast-math, no contraction
+into fused multiply-adds, and sin/cos are the C library's, as numpy's are on
+float64), so one check of the whole array after the run decides: if any value,
+intermediate ones included, is not finite or exceeds LIMIT, the result is
+recomputed by ``evaluate``. Either way the output is bit for bit what
+``evaluate`` gives (test_sngp_program.py checks it on every function).
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from .expression import Call, Const, Node, Var, evaluate
 from .functions import LIMIT
 
-# One unary or binary ufunc per node; cube and bent_identity expand into the
-# same operations, in the same order, as their implementations in functions.py.
-_BINARY = {"+": np.add, "-": np.subtract, "*": np.multiply}
-_UNARY = {"sin": np.sin, "cos": np.cos, "sign": np.sign}
+# Opcodes; cube and bent_identity expand into the same operations, in the same
+# order, as their implementations in functions.py.
+ADD, SUB, MUL, SIN, COS, SIGN, SQRT = range(7)
+_BINARY = {"+": ADD, "-": SUB, "*": MUL}
+_UNARY = {"sin": SIN, "cos": COS, "sign": SIGN}
+
+
+@numba.njit(cache=True, nogil=True)
+def _execute(code, var_slots, var_cols, X, work, limit):
+    """Run the opcodes on the rows of X into work; False if any value is out of [-limit, limit] or nan."""
+    n = X.shape[0]
+    for i in range(var_slots.shape[0]):
+        s, c = var_slots[i], var_cols[i]
+        for r in range(n):
+            work[s, r] = X[r, c]
+    for i in range(code.shape[0]):
+        op, o, a, b = code[i, 0], code[i, 1], code[i, 2], code[i, 3]
+        if op == ADD:
+            for r in range(n):
+                work[o, r] = work[a, r] + work[b, r]
+        elif op == SUB:
+            for r in range(n):
+                work[o, r] = work[a, r] - work[b, r]
+        elif op == MUL:
+            for r in range(n):
+                work[o, r] = work[a, r] * work[b, r]
+        elif op == SIN:
+            for r in range(n):
+                work[o, r] = np.sin(work[a, r])
+        elif op == COS:
+            for r in range(n):
+                work[o, r] = np.cos(work[a, r])
+        elif op == SQRT:
+            for r in range(n):
+                work[o, r] = np.sqrt(work[a, r])
+        else:  # SIGN, as np.sign: +-1, 0.0 for both zeros, nan for nan
+            for r in range(n):
+                v = work[a, r]
+                work[o, r] = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else (0.0 if v == 0.0 else v))
+    for s in range(work.shape[0]):
+        for r in range(n):
+            if not abs(work[s, r]) <= limit:
+                return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _combine(rows, slots, coef, intercept, out):
+    """out = intercept + coef[0] * rows[slots[0]] + ..., summed left to right as numpy would."""
+    for r in range(out.shape[0]):
+        acc = intercept
+        for f in range(slots.shape[0]):
+            acc = acc + coef[f] * rows[slots[f], r]
+        out[r] = acc
 
 
 class Program:
@@ -34,10 +89,14 @@ class Program:
         self.slot: dict[Node, int] = {}
         self.consts: list[tuple[int, float]] = []  # (slot, clipped value)
         self.vars: list[tuple[int, int]] = []  # (slot, column)
-        self.code: list[tuple] = []  # (ufunc, out slot, in slot, in slot or None)
+        self.code: list[tuple] = []  # (opcode, out slot, in slot, in slot or -1)
         self.n_slots = 0
         self.outputs = [self._emit(f) for f in self.features]
-        self._buffer: tuple[int, np.ndarray, list] | None = None  # (rows, work, row views)
+        self._code = np.array(self.code, dtype=np.int64).reshape(-1, 4)
+        self._var_slots = np.array([s for s, _ in self.vars], dtype=np.int64)
+        self._var_cols = np.array([c for _, c in self.vars], dtype=np.int64)
+        self._out_slots = np.array(self.outputs, dtype=np.int64)
+        self._work_n: int | None = None  # rows of the work array kept for the next call
 
     def _new(self) -> int:
         self.n_slots += 1
@@ -59,9 +118,9 @@ class Program:
         self.slot[node] = s
         return s
 
-    def _op(self, fn, a: int, b: int | None = None) -> int:
+    def _op(self, op: int, a: int, b: int = -1) -> int:
         s = self._new()
-        self.code.append((fn, s, a, b))
+        self.code.append((op, s, a, b))
         return s
 
     def _call(self, name: str, args: list[int]) -> int:
@@ -71,14 +130,14 @@ class Program:
         if name in _UNARY:
             return self._op(_UNARY[name], a)
         if name == "square":
-            return self._op(np.multiply, a, a)
+            return self._op(MUL, a, a)
         if name == "cube":  # (a * a) * a
-            return self._op(np.multiply, self._op(np.multiply, a, a), a)
+            return self._op(MUL, self._op(MUL, a, a), a)
         if name == "bent_identity":  # ((sqrt(a * a + 1) - 1) * 0.5) + a
             one, half = self._const(1.0), self._const(0.5)
-            t = self._op(np.add, self._op(np.multiply, a, a), one)
-            t = self._op(np.multiply, self._op(np.subtract, self._op(np.sqrt, t), one), half)
-            return self._op(np.add, t, a)
+            t = self._op(ADD, self._op(MUL, a, a), one)
+            t = self._op(MUL, self._op(SUB, self._op(SQRT, t), one), half)
+            return self._op(ADD, t, a)
         raise ValueError(f"no program for function {name!r}")
 
     def _const(self, value: float) -> int:
@@ -86,29 +145,34 @@ class Program:
         self.consts.append((s, value))
         return s
 
-    def _work(self, n: int):
+    def _work(self, n: int) -> np.ndarray:
         """The work array for n rows, with the constants filled in (kept for the next call)."""
-        if self._buffer is None or self._buffer[0] != n:
-            work = np.empty((self.n_slots, n))
-            rows = list(work)  # one view per slot, made once
+        if self._work_n != n:
+            self._work_array = np.empty((self.n_slots, n))
             for s, value in self.consts:
-                rows[s].fill(value)
-            self._buffer = (n, work, rows)
-        return self._buffer[1], self._buffer[2]
+                self._work_array[s].fill(value)
+            self._work_n = n
+        return self._work_array
+
+    def _features(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, slots): each feature's values on the rows of X are rows[slots[i]]."""
+        X = np.ascontiguousarray(X, dtype=float)
+        work = self._work(X.shape[0])
+        if _execute(self._code, self._var_slots, self._var_cols, X, work, LIMIT):
+            return work, self._out_slots
+        # A clip would have acted somewhere: the exact slow path.
+        memo: dict = {}
+        feats = np.array([evaluate(f, X, memo) for f in self.features]).reshape(len(self.features), X.shape[0])
+        return feats, np.arange(len(self.features), dtype=np.int64)
 
     def run(self, X: np.ndarray) -> list[np.ndarray]:
         """Each feature's values on the rows of X, exactly as ``evaluate`` gives them."""
-        work, rows = self._work(X.shape[0])
-        for s, col in self.vars:
-            rows[s][:] = X[:, col]
-        with np.errstate(all="ignore"):
-            for fn, out, a, b in self.code:
-                if b is None:
-                    fn(rows[a], out=rows[out])
-                else:
-                    fn(rows[a], rows[b], out=rows[out])
-            ok = bool(np.abs(work).max() <= LIMIT)  # False for nan too
-        if not ok:  # a clip would have acted somewhere: the exact slow path
-            memo: dict = {}
-            return [evaluate(f, X, memo) for f in self.features]
-        return [rows[s].copy() for s in self.outputs]  # the work array is reused
+        rows, slots = self._features(X)
+        return [rows[s].copy() for s in slots]  # the work array is reused
+
+    def linear(self, X: np.ndarray, intercept: float, coef) -> np.ndarray:
+        """intercept + sum_i coef[i] * feature_i(X), the sum in feature order."""
+        rows, slots = self._features(X)
+        out = np.empty(X.shape[0])
+        _combine(rows, slots, np.asarray(coef, dtype=float), float(intercept), out)
+        return out
