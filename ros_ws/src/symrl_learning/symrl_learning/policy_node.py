@@ -151,10 +151,11 @@ class PolicyNode(Node):
 
     # --- diagnostics ---------------------------------------------------
     def publish_diagnostics(self) -> None:
-        with self.lock:
-            times = np.array(self.compute_s) * 1e3
+        with self.lock:  # copies only: the control path waits while this holds the lock
+            times = list(self.compute_s)
             counts = dict(self.counts)
             loaded, breaks, last_value = self.loaded, self.window.breaks, self.last_value
+        times = np.array(times) * 1e3
         p50, p99 = (np.percentile(times, [50, 99]) if len(times) else (math.nan, math.nan))
         values = {
             "compute_p50_ms": f"{p50:.4f}",

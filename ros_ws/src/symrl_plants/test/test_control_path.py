@@ -19,7 +19,7 @@ from symrl_plants.dynamics import make_plant
 from symrl_plants.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 
 
-def test_spin_serves_the_subscription_under_the_lock_and_the_timers_beside_it(rclpy_context, spin_until):
+def test_spin_serves_the_subscription_under_the_lock_and_the_timers_beside_it(rclpy_context):
     node = Node("served", context=rclpy_context)
     lock = threading.Lock()
     got, ticks, threads = [], [], set()

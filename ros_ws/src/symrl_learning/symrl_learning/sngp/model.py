@@ -83,12 +83,17 @@ class SymbolicExpression:
         """The features as one straight-line program (program.py), built on first use."""
         return Program(self.features)
 
+    @cached_property
+    def _coef_array(self) -> np.ndarray:
+        """The coefficients as the float array Program.linear takes, made once (not per step)."""
+        return np.array(self.coef, dtype=float)
+
     def predict(self, X) -> np.ndarray:
         X = np.asarray(X, dtype=float)
         if X.ndim != 2 or X.shape[1] != self.n_vars:
             raise ValueError(f"X must have shape (n, {self.n_vars}), got {X.shape}")
         # Elementwise sums in a fixed order, not BLAS: same bits on any machine and layout.
-        return self.program.linear(X, self.intercept, self.coef)
+        return self.program.linear(X, float(self.intercept), self._coef_array)
 
     def to_sympy(self, symbols=None):
         import sympy

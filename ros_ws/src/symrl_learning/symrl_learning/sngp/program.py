@@ -170,9 +170,9 @@ class Program:
         rows, slots = self._features(X)
         return [rows[s].copy() for s in slots]  # the work array is reused
 
-    def linear(self, X: np.ndarray, intercept: float, coef) -> np.ndarray:
-        """intercept + sum_i coef[i] * feature_i(X), the sum in feature order."""
+    def linear(self, X: np.ndarray, intercept: float, coef: np.ndarray) -> np.ndarray:
+        """intercept + sum_i coef[i] * feature_i(X), the sum in feature order (coef: float array)."""
         rows, slots = self._features(X)
         out = np.empty(X.shape[0])
-        _combine(rows, slots, np.asarray(coef, dtype=float), float(intercept), out)
+        _combine(rows, slots, coef, intercept, out)
         return out
