@@ -30,17 +30,8 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from symrl_msgs.msg import Measurement
 
-from symrl_plants.dynamics import make_plant
-
-ROOT = Path(__file__).resolve().parents[1]
-INSTALL = ROOT / "ros_ws" / "install"
-
-
-def exe(pkg: str, name: str) -> str:
-    path = INSTALL / pkg / "lib" / pkg / name
-    if not os.access(path, os.X_OK):
-        sys.exit(f"{path} is not installed; run scripts/setup.sh")
-    return str(path)
+from symrl_common.processes import executable as exe
+from symrl_plants.specs import spec_of
 
 
 class Counter(Node):
@@ -71,7 +62,7 @@ def main():
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     os.environ.update(env)
-    plant = make_plant(args.plant)
+    plant = spec_of(args.plant)
     sim = [exe("symrl_plants", "plant_sim"), "--ros-args", "-p", f"plant:={args.plant}",
            "-p", "mode:=lockstep", "-p", "wait_for_subscribers:=2"]
     with tempfile.TemporaryDirectory() as tmp:
@@ -79,9 +70,8 @@ def main():
             ctl = [exe("symrl_learning", "policy"), "--ros-args", "-p", f"policy:={args.policy}"]
         else:
             proto = Path(tmp, "bench.yaml")
-            actions = ", ".join(str(a) for a in plant.actions)
             proto.write_text(
-                f"format: symrl.protocol/1\nname: bench\nplant: {args.plant}\nactions: [{actions}]\n"
+                f"format: symrl.protocol/1\nname: bench\nplant: {args.plant}\n"
                 f"segments: [{{type: random_every_step, steps: {args.steps}, reset: none}}]\n"
             )
             ctl = [exe("symrl_learning", "excitation"), "--ros-args", "-p", f"protocol:={proto}"]

@@ -22,9 +22,10 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
 
-from symrl_learning.collect import collect
-from symrl_learning.learn import learn, summary_markdown
-from symrl_learning.learn_config import load_config
+from symrl_learning.cli.collect import collect
+from symrl_learning.io.learn_config import load_config
+from symrl_learning.pipeline.learn import learn
+from symrl_learning.report.summary import learn_summary
 
 TARGETS = {
     "arm": "model RMSE best/median vs 4.43e-3 / 1.02e-2; reward best/median vs -25.0 / -729; "
@@ -53,7 +54,7 @@ def main():
     cfg = replace(load_config(share / f"learn_{args.plant}.yaml", args.preset), seed=args.seed)
     summary = learn([bag], cfg, out / "learn", args.jobs)
     total = time.monotonic() - t0
-    print(summary_markdown(summary))
+    print(learn_summary(summary))
     print(f"recording {t_rec:.0f} s, learning {summary['wall_time_s']:.0f} s, total {total:.0f} s "
           f"({args.jobs} jobs, {os.cpu_count()} cores)")
     print(f"targets: {TARGETS[args.plant]}")

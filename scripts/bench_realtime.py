@@ -26,25 +26,28 @@ import time
 
 import numpy as np
 
-from symrl_learning.closed_loop import decide
-from symrl_learning.policy_file import load_policy
-from symrl_learning.processes import NodeGroup, executable, ros_args
-from symrl_learning.window import RegressorWindow
-from symrl_plants.dynamics import make_plant
+from symrl_common.processes import NodeGroup, executable, ros_args
+from symrl_learning.core.policy import decide
+from symrl_learning.core.window import RegressorWindow
+from symrl_learning.io.policy_file import load_policy
+from symrl_plants.specs import ARM, spec_of
 
 
 def compute_times(path: str, n_steps: int) -> np.ndarray:
     loaded = load_policy(path)
-    plant = make_plant("arm" if loaded.plant == "pendulum" else loaded.plant)
+    spec = spec_of(loaded.plant)
+    if spec is None or spec.model is None:
+        raise SystemExit(f"bench_realtime: {path} is for {loaded.plant!r}, which has no simulation model to time it on")
+    plant = spec.simulator()
     window = RegressorWindow.for_policy(loaded.policy)
-    x = np.array(plant.default_state if plant.name == "hopper" else [np.pi, 0.0])
+    x = np.array(spec.starts[-1], dtype=float)  # arm: from pi; hopper: from a ground contact
     u, times = 0.0, []
     for k in range(n_steps):
         window.push(k, plant.output(x), u)
         t0 = time.perf_counter()
         d = decide(loaded.policy, window)
         times.append(time.perf_counter() - t0)
-        u = plant.saturate(d.u)
+        u = plant.saturate(d.u[0])
         x = plant.step(x, u)
     warmup = max(loaded.layout.ny, loaded.layout.nu) - 1 + loaded.policy.input_delay
     return np.array(times[warmup:])  # timed decisions only, not the safe first ones
@@ -101,7 +104,7 @@ def ros_loop(policy: str, seconds: float, loaded_cores: int):
     # as a miss of the listener's, not of the loop's. Skip the cut-off end too.
     first = min(cmds) if cmds else max(meas, default=0) + 1
     steps = [s for s in sorted(meas)[:-2] if s >= first]
-    ts = 0.05
+    ts = ARM.ts
     lat = np.array([cmds[s] - meas[s] for s in steps if s in cmds])
     missing = sum(1 for s in steps if s not in cmds)
     late = int(np.count_nonzero(lat > ts))
@@ -129,7 +132,7 @@ def main():
         lat, misses, n, missing, diag = ros_loop(args.arm, args.seconds, load)
         lat_ms = lat * 1e3
         p50, p99 = np.percentile(lat_ms, [50, 99])
-        print(f"ROS realtime loop, arm Ts 0.05 s, {args.seconds:.0f} s, {label}: {n} steps, latency "
+        print(f"ROS realtime loop, arm Ts {ARM.ts} s, {args.seconds:.0f} s, {label}: {n} steps, latency "
               f"p50 {p50:.2f} ms p99 {p99:.2f} ms max {lat_ms.max():.2f} ms, deadline misses {misses} "
               f"(target p99 < 5 ms, no misses: {'met' if p99 < 5 and misses == 0 else 'NOT met'})")
         print(f"  of which no command seen: {missing}; the policy node's own count: {diag.get('steps')} steps "

@@ -27,21 +27,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import sys
 import time
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-for pkg in ("symrl_learning", "symrl_plants"):
-    path = os.path.join(HERE, "..", "ros_ws", "src", pkg)
-    if path not in sys.path:
-        sys.path.insert(0, os.path.abspath(path))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from symrl_learning.sngp import ARM_SET, HOPPER_SET, fit_runs, rmse  # noqa: E402
-from symrl_plants.dynamics import make_plant  # noqa: E402
-from symrl_plants.heuristics import hopper_heuristic  # noqa: E402
+from symrl_learning.core.narx import Episode, NarxLayout, build_dataset
+from symrl_learning.report.progress import progress_bar
+from symrl_learning.sngp import ARM_SET, HOPPER_SET, fit_runs, rmse
+from symrl_plants.heuristics import hopper_heuristic
+from symrl_plants.specs import make_plant, spec_of
 
 PAPER = {  # best / median validation RMSE of Table I's experiments (section III)
     "arm": (4.43e-3, 1.02e-2),
@@ -55,23 +49,19 @@ PAPER_MIN_PER_RUN = 10.0
 
 
 def narx_rows(outputs: np.ndarray, inputs: np.ndarray, ny: int, nu: int):
-    """Rows [xi_k, u_k] -> y_{k+1} of one episode, from real past samples only.
+    """Rows [xi_k, u_k] -> y_{k+1} of one episode (core.narx: real past samples only).
 
     outputs: (N+1, n_out) samples y_0..y_N; inputs: (N,) u_0..u_{N-1}.
     """
-    first = max(ny, nu) - 1
-    X, Y = [], []
-    for k in range(first, len(inputs)):
-        xi = [outputs[k - j, o] for o in range(outputs.shape[1]) for j in range(ny)]
-        xi += [inputs[k - j] for j in range(1, nu)]
-        X.append(xi + [inputs[k]])
-        Y.append(outputs[k + 1])
-    return np.array(X), np.array(Y)
+    layout = NarxLayout(tuple(f"y{i}" for i in range(outputs.shape[1])), ny, nu)
+    data = build_dataset([Episode(np.asarray(outputs, dtype=float), np.asarray(inputs, dtype=float), "bench", 0)],
+                         layout)
+    return data.X, data.Y
 
 
 def arm_data(rng):
     plant = make_plant("arm")
-    levels = np.asarray(plant.actions)
+    levels = np.asarray(spec_of("arm").actions)
 
     def episode(x0, u):
         states = plant.simulate(x0, u)
@@ -88,7 +78,7 @@ def arm_data(rng):
 
 def hopper_data(rng, n_rows=3000):
     plant = make_plant("hopper")
-    levels = np.asarray(plant.actions)
+    levels = np.asarray(spec_of("hopper").actions)
     x0 = np.array(plant.default_state)
     N = 5001  # 5000 rows per part once the first sample (no y_{k-1}) is dropped
 
@@ -241,7 +231,7 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=30)
     ap.add_argument("--generations", type=int, default=30000, help="generations per climb (paper: 30000)")
     ap.add_argument("--epoch-length", type=int, default=1000)
-    ap.add_argument("--threads", type=int, default=2, help="climbs per epoch (authors: 2)")
+    ap.add_argument("--climbs", type=int, default=2, help="climbs per epoch (authors: 2)")
     ap.add_argument("--population", type=int, default=500)
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                     help="any other SNGPRegressor parameter (repeatable), e.g. --param n_transformed=20")
@@ -263,15 +253,20 @@ def main(argv=None):
     for name in args.problems.split(","):
         (Xt, yt, Xv, yv), fset, names, aside = probs[name]
         params = dict(population_size=args.population, n_generations=args.generations,
-                      epoch_length=args.epoch_length, n_threads=args.threads, function_set=fset,
+                      epoch_length=args.epoch_length, n_climbs=args.climbs, function_set=fset,
                       variable_names=names)
         for item in args.param:
             key, _, value = item.partition("=")
             params[key] = json.loads(value)
-        print(f"\n== {name}: {args.runs} runs, {args.generations} generations x {args.threads} climbs, "
+        print(f"\n== {name}: {args.runs} runs, {args.generations} generations x {args.climbs} climbs, "
               f"{len(Xt)} training rows", flush=True)
-        runs = fit_runs(Xt, yt, Xv, yv, n_runs=args.runs, seed=args.seed, n_jobs=args.jobs, progress=True,
-                        trace=args.peers, **params)
+        with progress_bar(f"sngp {name}", args.runs) as bar:
+            def progress(p, bar=bar):
+                bar.set_postfix_str(f"best val RMSE {p['best_val_rmse']:.4g}", refresh=False)
+                bar.update(1)
+
+            runs = fit_runs(Xt, yt, Xv, yv, n_runs=args.runs, seed=args.seed, n_jobs=args.jobs, progress=progress,
+                            trace=args.peers, **params)
         res = {
             "best_val_rmse": runs.best_val_rmse, "median_val_rmse": runs.median_val_rmse,
             "val_rmse": runs.run_rmses, "train_rmse": [float(v) for v in runs.train_rmse],

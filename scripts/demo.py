@@ -27,11 +27,12 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
 
-from symrl_learning.collect import collect
-from symrl_learning.evaluate import evaluate, table
-from symrl_learning.learn import learn, summary_markdown
-from symrl_learning.learn_config import load_config
-from symrl_learning.processes import NodeDied
+from symrl_common.processes import NodeDied
+from symrl_learning.cli.collect import collect
+from symrl_learning.cli.evaluate import evaluate
+from symrl_learning.io.learn_config import load_config
+from symrl_learning.pipeline.learn import learn
+from symrl_learning.report.summary import learn_summary, results_table
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -75,9 +76,9 @@ def main(argv=None) -> int:
         print(f"\ndemo: error: {err}", file=sys.stderr)
         return 1
     say("5. results")
-    print(summary_markdown(summary))
+    print(learn_summary(summary))
     print("## Closed loop over ROS (plant_sim + policy node, lockstep), 10 s per start\n")
-    print(table(results, plant))
+    print(results_table(results, plant))
     print(f"\nbag: {bag}\nartifacts: {out / 'learn'}/model.json, policy.json\n"
           f"learning report: {out / 'learn' / 'report'}/summary.md and *.png\n"
           f"closed-loop plots and bag: {eval_dir}/\n"

@@ -20,7 +20,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -31,15 +30,18 @@ from pathlib import Path
 import numpy as np
 from ament_index_python.packages import get_package_share_directory
 
-from symrl_learning.artifacts import write_json_atomic
-from symrl_learning.closed_loop import Run, metrics, run_rewards
-from symrl_learning.evaluation import plot_runs
-from symrl_learning.learn import learn, summary_markdown
-from symrl_learning.learn_config import load_config
-from symrl_learning.policy_file import load_policy
-from symrl_learning.processes import NodeDied, NodeGroup, executable, ros_args
+from symrl_common.processes import NodeDied, NodeGroup, executable, ros_args
+from symrl_learning.core.rollout import Rollout
+from symrl_learning.io.jsonfile import write_json_atomic
+from symrl_learning.io.learn_config import load_config
+from symrl_learning.io.policy_file import load_policy
+from symrl_learning.pipeline.evaluation import judge
+from symrl_learning.pipeline.learn import learn
+from symrl_learning.report.plots import plot_runs
+from symrl_learning.report.summary import learn_summary
+from symrl_learning.report.tables import markdown_table
+from symrl_plants.specs import PENDULUM
 
-REFERENCE = math.pi / 4
 DRIVER_FIGURES = ("latency_p50_ms", "latency_p99_ms", "latency_max_ms", "latency_samples", "frame_rate_hz",
                   "lost_frames", "crc_errors", "host_watchdog_trips", "device_watchdog_trips")
 
@@ -89,10 +91,11 @@ class Listener:
         self.rclpy.try_shutdown()
 
 
-def run_of(samples, ts) -> Run:
+def run_of(samples) -> Rollout:
+    """One live run (the samples a listener recorded) as a Rollout of one start."""
     y = np.array([m.y for m in samples])
     u = np.array([m.u_applied for m in samples[1:]])
-    return Run(np.arange(len(y)) * ts, y, u, np.empty((0,)))
+    return Rollout(np.arange(len(y)) * PENDULUM.ts, y[None], u[None], None, np.zeros((1, len(u)), dtype=bool))
 
 
 def control(group, listener, policy_path, starts, seconds, refine, side) -> list:
@@ -108,7 +111,7 @@ def control(group, listener, policy_path, starts, seconds, refine, side) -> list
         samples = listener.record(seconds, group)
         if len(samples) < 2:
             raise NodeDied("the driver published no measurements")
-        out.append((alpha0, run_of(samples, 0.05)))
+        out.append((alpha0, run_of(samples)))
         print(f"[rig] {'refined' if refine else 'discrete'}: start {i + 1}/{len(starts)} "
               f"(alpha_0 = {alpha0:.3f}) done", file=sys.stderr, flush=True)
     group.stop(node)
@@ -118,25 +121,23 @@ def control(group, listener, policy_path, starts, seconds, refine, side) -> list
 def rows(loaded, runs, tolerance, reach_s):
     res = []
     for alpha0, run in runs:
-        m = metrics(run, 0, REFERENCE, tolerance, run_rewards(loaded.policy, run))
-        ok = m.settle_time is not None and m.settle_time <= reach_s
-        res.append({"alpha0": alpha0, "settle_time": m.settle_time, "steady_state_error": m.steady_state_error,
-                    "cumulative_reward": m.cumulative_reward, "reached": ok})
+        r = judge(PENDULUM, loaded.policy, [[alpha0, 0.0]], run, tolerance, reach_s)[0]
+        res.append({"alpha0": alpha0, "settle_time": r.settle_time, "steady_state_error": r.steady_state_error,
+                    "cumulative_reward": r.cumulative_reward, "reached": r.reached})
     return res
 
 
-def table(title, res) -> str:
-    lines = [f"### {title}", "", "| alpha_0 | reach & stay [s] | steady-state error [rad] | cumulative reward | ok |",
-             "|---|---|---|---|---|"]
-    for r in res:
-        st = "never" if r["settle_time"] is None else f"{r['settle_time']:.2f}"
-        lines.append(f"| {r['alpha0']:.3f} | {st} | {r['steady_state_error']:.3f} | {r['cumulative_reward']:.4g} | "
-                     f"{'yes' if r['reached'] else 'NO'} |")
+def table(title, res, reference) -> str:
+    body = markdown_table(
+        ["alpha_0", "reach & stay [s]", "steady-state error [rad]", "cumulative reward", "ok"],
+        [[f"{r['alpha0']:.3f}", "never" if r["settle_time"] is None else f"{r['settle_time']:.2f}",
+          f"{r['steady_state_error']:.3f}", f"{r['cumulative_reward']:.4g}", "yes" if r["reached"] else "NO"]
+         for r in res])
     ok = sum(r["reached"] for r in res)
     sse = np.median([r["steady_state_error"] for r in res])
-    lines += ["", f"{ok} of {len(res)} starts reach pi/4 within 5 s; median steady-state error {sse:.3f} rad "
-                  "(paper, real rig: 0.1 rad with the discrete policy)", ""]
-    return "\n".join(lines)
+    return "\n".join([f"### {title}", "", body, "",
+                      f"{ok} of {len(res)} starts reach {reference:.4g} rad within 5 s; median steady-state error "
+                      f"{sse:.3f} rad (paper, real rig: 0.1 rad with the discrete policy)", ""])
 
 
 def main(argv=None) -> int:
@@ -191,7 +192,7 @@ def main(argv=None) -> int:
             summary = learn([bag], cfg, out / "learn", args.jobs)
             policy_path = out / "learn" / "policy.json"
             loaded = load_policy(policy_path)
-            starts = [0.0] if side is None else ([0.0, -math.pi] + [i * 2 * math.pi / 16 for i in range(16)])
+            starts = [0.0] if side is None else [s[0] for s in PENDULUM.starts]
             starts = starts[: max(1, args.starts)]
             print("[rig] 3. live control through the driver", file=sys.stderr, flush=True)
             listener = Listener()
@@ -211,12 +212,14 @@ def main(argv=None) -> int:
     driver = {k: listener.driver.get(k) for k in DRIVER_FIGURES}
     res_d = rows(loaded, discrete, 0.1, 5.0)
     res_r = rows(loaded, refined, 0.1, 5.0)
+    reference = loaded.policy.reward.spec.reference
     for label, runs in (("discrete", discrete), ("refined", refined)):
         pick = [r for r in runs if r[0] in (0.0, -math.pi)] or runs[:1]
-        plot_runs(out / f"fig8_{label}.png", [(f"alpha0={a:.2f}", r) for a, r in pick], ["alpha"], REFERENCE,
-                  title=f"pendulum rig ({'emulator' if side else args.port}), {label} policy", u_label="u [V]")
-    report = "\n".join([summary_markdown(summary), "## Live control through the driver", "",
-                        table("Discrete policy", res_d), table("Continuous refinement", res_r),
+        plot_runs(out / f"fig8_{label}.png", [(f"alpha0={a:.2f}", r.t, r.y[0], r.u[0]) for a, r in pick], ["alpha"],
+                  reference, title=f"pendulum rig ({'emulator' if side else args.port}), {label} policy",
+                  u_label="u [V]")
+    report = "\n".join([learn_summary(summary), "## Live control through the driver", "",
+                        table("Discrete policy", res_d, reference), table("Continuous refinement", res_r, reference),
                         "### Driver (its last diagnostics)", "",
                         ", ".join(f"{k} {v}" for k, v in driver.items()), "",
                         f"Total time {time.monotonic() - t0:.0f} s. Bag {out / 'bag'}; artifacts {out / 'learn'}; "

@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 import yaml
 
-from symrl_learning.bag_io import read_custom_data, read_measurements
-from symrl_learning.evaluate import evaluate
-from symrl_learning.learn import main as learn_main
-from symrl_learning.policy_file import load_policy
-from symrl_learning.protocol import load_protocol
-from symrl_plants.dynamics import make_plant
+from symrl_learning.io.bags import read_custom_data, read_measurements
+from symrl_learning.cli.evaluate import evaluate
+from symrl_learning.cli.learn import main as learn_main
+from symrl_learning.io.policy_file import load_policy
+from symrl_learning.io.excitation_protocol import load_protocol
+from symrl_plants.specs import make_plant
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "ros_ws" / "src" / "symrl_learning" / "config"

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from symrl_learning.bag_io import read_custom_data, read_measurements
-from symrl_learning.policy_file import load_policy
+from symrl_learning.io.bags import read_custom_data, read_measurements
+from symrl_learning.io.policy_file import load_policy
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>symrl_msgs</exec_depend>
+  <exec_depend>symrl_common</exec_depend>
   <exec_depend>symrl_plants</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
@@ -16,6 +17,10 @@
   <exec_depend>python3-sympy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-sklearn</exec_depend>
+  <exec_depend>python3-threadpoolctl</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-loky-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -17,15 +17,15 @@ setup(
     zip_safe=True,
     maintainer="symrl developers",
     maintainer_email="dev@symrl.example.org",
-    description="SNGP, symbolic value iteration, bag I/O and the learning nodes of symrl.",
+    description="SNGP, symbolic value iteration, file formats, and the learning nodes and command lines of symrl.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "excitation = symrl_learning.excitation:main",
-            "learn = symrl_learning.learn:main",
-            "policy = symrl_learning.policy_node:main",
-            "evaluate = symrl_learning.evaluate:main",
-            "recorder = symrl_learning.recorder:main",
+            "excitation = symrl_learning.nodes.excitation:main",
+            "learn = symrl_learning.cli.learn:main",
+            "policy = symrl_learning.nodes.policy:main",
+            "evaluate = symrl_learning.cli.evaluate:main",
+            "recorder = symrl_learning.nodes.recorder:main",
         ],
     },
 )

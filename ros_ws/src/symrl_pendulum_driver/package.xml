@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>symrl_msgs</exec_depend>
+  <exec_depend>symrl_common</exec_depend>
   <exec_depend>symrl_plants</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>

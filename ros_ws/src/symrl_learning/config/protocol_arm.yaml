@@ -2,9 +2,7 @@
 format: symrl.protocol/1
 name: arm_paper
 plant: arm
-ts: 0.05
 seed: 1
-actions: [-5, -4, -3, -2, -1, 0, 1, 2, 3, 4, 5]
 segments:
   - type: random_every_step   # 600 samples, u changed every step
     steps: 600

@@ -2,9 +2,7 @@
 format: symrl.protocol/1
 name: hopper_paper
 plant: hopper
-ts: 0.002
 seed: 1
-actions: [-200, -100, 0, 100, 200]
 segments:
   - type: random_every_step   # random stiffness changed every step
     steps: 5000

@@ -4,9 +4,7 @@
 format: symrl.protocol/1
 name: pendulum_paper
 plant: pendulum
-ts: 0.05
 seed: 1
-actions: [-5, -4, -3, -2, -1, 0, 1, 2, 3, 4, 5]
 segments:
   - type: random_every_step
     duration_s: 30.0

@@ -23,8 +23,8 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 from symrl_msgs.msg import Command, Measurement
 
-from symrl_learning import bag_io
-from symrl_learning.bag_io import BagError, BagWriter
+from symrl_learning.io import bags as bag_io
+from symrl_learning.io.bags import BagError, BagWriter
 
 MEAS_QOS = bag_io.make_qos(depth=10, reliability="reliable", durability="volatile")
 CMD_QOS = bag_io.make_qos(history="keep_last", depth=1, liveliness=1)
@@ -206,7 +206,7 @@ FULL_DISK_CHILD = textwrap.dedent(
     import resource, signal, sys
     from rclpy.serialization import serialize_message
     from symrl_msgs.msg import Measurement
-    from symrl_learning.bag_io import BagError, BagWriter
+    from symrl_learning.io.bags import BagError, BagWriter
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)   # EFBIG instead of a kill
     resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))
     data = serialize_message(Measurement(step=1, names=["y"] * 100, y=[0.5] * 1000))

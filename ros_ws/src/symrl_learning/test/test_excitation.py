@@ -10,9 +10,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from symrl_msgs.msg import Command, Measurement
 
-from symrl_learning.excitation import Excitation
-from symrl_learning.protocol import ProtocolError, load_protocol, parse_protocol
-from symrl_plants.dynamics import make_plant
+from symrl_learning.nodes.excitation import Excitation
+from symrl_learning.io.excitation_protocol import ExcitationProtocolError, load_protocol, parse_protocol
+from symrl_plants.specs import make_plant
 from symrl_plants.heuristics import hopper_heuristic
 from symrl_plants.plant_sim import PlantSim
 
@@ -72,16 +72,16 @@ def test_paper_protocols_have_the_papers_sizes(tmp_path):
     ],
 )
 def test_bad_protocols_are_refused_naming_the_field(doc, message):
-    with pytest.raises(ProtocolError, match=message.replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(ExcitationProtocolError, match=message.replace("[", r"\[").replace("]", r"\]")):
         parse_protocol(doc, "p.yaml")
 
 
 def test_unreadable_protocol_names_the_file(tmp_path):
-    with pytest.raises(ProtocolError, match="missing.yaml"):
+    with pytest.raises(ExcitationProtocolError, match="missing.yaml"):
         load_protocol(tmp_path / "missing.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text("format: [unclosed")
-    with pytest.raises(ProtocolError, match="not valid YAML"):
+    with pytest.raises(ExcitationProtocolError, match="not valid YAML"):
         load_protocol(bad)
 
 

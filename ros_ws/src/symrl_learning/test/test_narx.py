@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from symrl_learning.narx import NarxError, NarxLayout, build_dataset, split_episodes
+from symrl_learning.core.narx import NarxError, NarxLayout, build_dataset, split_episodes
 
 
 def stream(steps, rng):
@@ -35,11 +35,11 @@ def test_rows_respect_resets_and_gaps():
 
 def test_layout_names_shift_and_dict_round_trip():
     layout = NarxLayout(("y1", "y2"), ny=2, nu=1)
-    assert layout.regressors == ["y1[k]", "y1[k-1]", "y2[k]", "y2[k-1]"]
+    assert layout.regressors == ("y1[k]", "y1[k-1]", "y2[k]", "y2[k-1]")
     arm = NarxLayout(("alpha",), 2, 2)
-    assert arm.regressors == ["alpha[k]", "alpha[k-1]", "u[k-1]"]
-    assert NarxLayout.from_dict(arm.to_dict()) == arm
-    with pytest.raises(NarxError, match="do not match"):
+    assert arm.regressors == ("alpha[k]", "alpha[k-1]", "u[k-1]")
+    assert NarxLayout.from_dict(arm.to_dict(), complete=True) == arm
+    with pytest.raises(NarxError, match="must be"):
         NarxLayout.from_dict({**arm.to_dict(), "regressors": ["alpha[k]"]})
     rng = np.random.default_rng(1)
     for lay in (layout, arm, NarxLayout(("a", "b"), 3, 3)):

@@ -12,22 +12,24 @@ from rclpy.parameter import Parameter
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import LoadPolicy
 
-from symrl_learning.artifacts import ArtifactError, ModelLayout, SymbolicModel
-from symrl_learning.policy_file import load_policy, policy_to_dict, save_policy
-from symrl_learning.policy_node import PolicyNode
-from symrl_learning.reward import QuadraticTracking
-from symrl_learning.sngp import SNGPRegressor, SymbolicExpression, parse
-from symrl_plants.qos import COMMAND_QOS, MEASUREMENT_PUB_QOS
+from symrl_common.qos import COMMAND_QOS, MEASUREMENT_PUB_QOS
+from symrl_learning.artifacts import load_policy as design_load_policy
+from symrl_learning.core.model import SymbolicModel
+from symrl_learning.core.narx import NarxLayout
+from symrl_learning.core.reward import QuadraticTracking
+from symrl_learning.io.jsonfile import ArtifactError
+from symrl_learning.io.policy_file import load_policy, policy_to_dict, save_policy
+from symrl_learning.nodes.policy import PolicyNode
+from symrl_learning.sngp import SymbolicExpression, parse
 
 
 def reg(features, coef, intercept, variables):
-    e = SymbolicExpression(tuple(parse(f) for f in features), tuple(coef), intercept, tuple(variables))
-    return SNGPRegressor.from_dict(e.to_dict())
+    return SymbolicExpression(tuple(parse(f) for f in features), tuple(coef), intercept, tuple(variables))
 
 
 def write_policy(path, reference=0.785, outputs=("alpha",), plant="arm"):
     """A known model (alpha' = 1.9 a_k - 0.9 a_k-1 + 0.02 u_k-1 + 0.03 u_k) and V = -(a - ref)^2."""
-    layout = ModelLayout.narx(outputs, 2, 2)
+    layout = NarxLayout(outputs, 2, 2)
     f = reg(["x0", "x1", "x2", "x3"], [1.9, -0.9, 0.02, 0.03], 0.0, layout.columns)
     model = SymbolicModel(layout, {outputs[0]: f}, {outputs[0]: {"val_rmse": 0.0}})
     v = reg(["square(x0)", "x0"], [-1.0, 2 * reference], -reference**2, layout.regressors)
@@ -76,6 +78,15 @@ def graph(rclpy_context, spin_until, tmp_path):
 
 def expected_u(path, xi):
     return load_policy(path).policy.action(np.array(xi))
+
+
+def test_design_api_policy_action(tmp_path):
+    """DESIGN.md: ``from symrl_learning.artifacts import load_policy``; ``load_policy(path).action(xi)``."""
+    path = write_policy(tmp_path / "policy.json")
+    loaded = design_load_policy(path)
+    xi = np.array([0.5, 0.5, 0.0])
+    # alpha' = 0.5 + 0.03 u: V = -(alpha' - 0.785)^2 is best at u = 9.5, beyond U: the top action.
+    assert loaded.action(xi) == loaded.policy.action(xi) == 5.0
 
 
 def test_publishes_the_argmax_after_the_window_fills(graph):

@@ -11,7 +11,6 @@ import time
 
 import numpy as np
 import pytest
-import yaml
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -25,8 +24,8 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from symrl_msgs.msg import Measurement
 
-from symrl_learning import bag_io
-from symrl_plants.dynamics import make_plant
+from symrl_learning.io import bags as bag_io
+from symrl_plants.specs import make_plant
 
 DEEP_RELIABLE = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE

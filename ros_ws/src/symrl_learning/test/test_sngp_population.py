@@ -15,6 +15,11 @@ from symrl_learning.sngp.population import FUNC, Layout, Population
 ALL = tuple(FUNCTIONS)
 
 
+def evaluate_all(pop):
+    for i in range(pop.layout.size):
+        pop.evaluate(i)
+
+
 def make_population(seed, max_depth=4, size=40, n_vars=3, n_rows=16, functions=ALL):
     rng = np.random.default_rng(seed)
     X = rng.normal(size=(n_rows, n_vars)) * 3
@@ -41,7 +46,7 @@ def assert_cache_matches_full(pop):
 def test_mutations_keep_dag_order_depth_limit_and_cache(seed, max_depth, decisions):
     pop, _ = make_population(seed, max_depth=max_depth)
     pop.check_invariants()
-    pop.evaluate_all()
+    evaluate_all(pop)
     rng = random.Random(seed)
     for keep in decisions:
         before = snapshot(pop)
@@ -63,7 +68,7 @@ def test_mutations_keep_dag_order_depth_limit_and_cache(seed, max_depth, decisio
             assert pop.dirty == dirty_before
         pop.check_invariants()
         assert_cache_matches_full(pop)
-    pop.evaluate_all()
+    evaluate_all(pop)
     assert_cache_matches_full(pop)
 
 
@@ -76,7 +81,7 @@ def test_every_node_is_an_expression_within_the_depth_limit(seed, max_depth):
         pop.begin()
         pop.mutate(rng, 0.5)
         pop.commit()
-    pop.evaluate_all()
+    evaluate_all(pop)
     memo = {}
     for i in range(pop.layout.size):
         expr = pop.to_expression(i, memo)

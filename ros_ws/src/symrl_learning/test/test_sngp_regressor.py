@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from sklearn.exceptions import NotFittedError
 
 from symrl_learning.sngp import ARM_SET, HOPPER_SET, SNGPRegressor
 
@@ -59,56 +60,50 @@ def structure(pop):
     return list(pop.fn), list(pop.a), list(pop.b), [list(c) if isinstance(c, list) else c for c in pop.cval]
 
 
-def test_refit_starts_from_the_old_population_and_its_cache():
+def test_warm_fit_starts_from_the_old_population_and_its_cache():
     X, y = known_problem()
-    m = SNGPRegressor(random_state=2, **dict(SMALL, n_generations=1000))
+    m = SNGPRegressor(random_state=2, warm_start=True, **dict(SMALL, n_generations=1000))
     m.fit(X, y)
     pop = m._state.pop
     before, vals_before = structure(pop), list(pop.vals)
     y2 = np.cos(X[:, 0]) * X[:, 2]
-    m.refit(y2, n_generations=0)
+    m.set_params(n_generations=0).fit(X, y2)
     # No generation: same population, same cached outputs (not recomputed), new target.
     assert m._state.pop is pop and structure(pop) == before
     assert all(a is b for a, b in zip(pop.vals, vals_before))
     start = m.train_rmse_
     gens = m.n_generations_done_
-    m.refit(y2, n_generations=500)
+    m.set_params(n_generations=500).fit(X, y2)
     assert m.n_generations_done_ > gens and m.n_epochs_done_ == 2
     assert m.train_rmse_ <= start * (1 + 1e-9)  # the climb never loses ground
     assert rmse(m.predict(X), y2) == pytest.approx(m.train_rmse_, rel=1e-9, abs=1e-15)
 
 
-def test_fit_with_warm_start_on_same_X_equals_refit():
+def test_warm_start_continues_and_a_cold_fit_starts_over():
     X, y = known_problem()
     y2 = np.cos(X[:, 0]) * X[:, 2]
     params = dict(SMALL, n_generations=500)
-    a = SNGPRegressor(random_state=3, **params).fit(X, y)
-    a.fit(X, y2, warm_start=True)
-    b = SNGPRegressor(random_state=3, **params).fit(X, y)
-    b.refit(y2)
-    c = SNGPRegressor(random_state=3, **params).fit(X, y2)  # cold start differs
-    assert a.expression_ == b.expression_
-    assert a.n_epochs_done_ == 2 and c.n_epochs_done_ == 1
+    warm = SNGPRegressor(random_state=3, warm_start=True, **params).fit(X, y).fit(X, y2)
+    cold = SNGPRegressor(random_state=3, **params).fit(X, y).fit(X, y2)
+    fresh = SNGPRegressor(random_state=3, **params).fit(X, y2)
+    assert warm.n_epochs_done_ == 2 and cold.n_epochs_done_ == 1
+    assert cold.expression_ == fresh.expression_  # without warm_start a second fit forgets the first
+    assert warm.get_params()["n_generations"] == 500  # fitting never changes a parameter
 
 
 def test_warm_start_on_new_rows_keeps_the_structure():
     X, y = known_problem()
-    m = SNGPRegressor(random_state=4, **dict(SMALL, n_generations=500)).fit(X, y)
+    m = SNGPRegressor(random_state=4, warm_start=True, **dict(SMALL, n_generations=500)).fit(X, y)
     before = structure(m._state.pop)
     X2, y2 = known_problem(80, seed=7)
-    m.set_params(n_generations=0).fit(X2, y2, warm_start=True)
+    m.set_params(n_generations=0).fit(X2, y2)
     pop = m._state.pop
     assert pop.n == 80 and structure(pop) == before
     full = pop.full_outputs()  # the cache now holds the new rows' outputs
     assert all(np.array_equal(pop.vals[i], full[i]) for i in range(pop.layout.size) if not pop.dirty[i])
     assert rmse(m.predict(X2), y2) == pytest.approx(m.train_rmse_, rel=1e-9)
-    m.set_params(n_generations=300).fit(X2, y2, warm_start=True)
+    m.set_params(n_generations=300).fit(X2, y2)
     assert m.n_epochs_done_ == 2
-
-
-def test_refit_needs_a_population():
-    with pytest.raises(RuntimeError):
-        SNGPRegressor().refit(np.zeros(3))
 
 
 def test_sample_weights_ignore_zero_weight_rows():
@@ -140,11 +135,13 @@ def test_input_checks(fitted):
     with pytest.raises(ValueError):
         m.predict(X[:, :2])
     with pytest.raises(ValueError):
-        SNGPRegressor(**SMALL).fit(np.array([[np.nan, 1.0, 2.0]]), np.array([1.0]))
+        SNGPRegressor(**SMALL).fit(np.array([[np.nan, 1.0, 2.0], [0.0, 1.0, 2.0]]), np.array([1.0, 2.0]))
     with pytest.raises(ValueError):
         SNGPRegressor(**SMALL).fit(X, y[:-1])
-    with pytest.raises(RuntimeError):
+    with pytest.raises(NotFittedError):
         SNGPRegressor().predict(X)
+    with pytest.raises(ValueError, match="y should be a 1d array"):
+        SNGPRegressor(**SMALL).fit(X, np.column_stack([y, y]))
 
 
 def test_params_follow_sklearn_conventions():
@@ -154,7 +151,7 @@ def test_params_follow_sklearn_conventions():
     assert SNGPRegressor(**p).get_params() == p
     m.set_params(n_features=3)
     assert m.n_features == 3
-    with pytest.raises(ValueError, match="invalid parameter"):
+    with pytest.raises(ValueError, match="Invalid parameter 'colour'"):
         m.set_params(colour="red")
 
 

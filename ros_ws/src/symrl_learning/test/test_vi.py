@@ -3,21 +3,22 @@
 import numpy as np
 import pytest
 
-from symrl_learning.artifacts import ModelLayout, SymbolicModel
-from symrl_learning.greedy import GreedyPolicy, simulate_on_model
-from symrl_learning.narx import NarxLayout
-from symrl_learning.reward import QuadraticTracking
+from symrl_learning.core.model import SymbolicModel
+from symrl_learning.core.narx import NarxLayout
+from symrl_learning.core.policy import Greedy, GreedyPolicy
+from symrl_learning.core.reward import QuadraticTracking
+from symrl_learning.core.rollout import ModelPlant, rewards_along, rollout
+from symrl_learning.core.vi import bellman_targets, transitions, value_iteration
 from symrl_learning.sngp import SNGPRegressor, SymbolicExpression, parse
-from symrl_learning.vi import bellman_targets, transitions, value_iteration
 
 A, B, Q, R, GAMMA = 0.9, 0.5, 1.0, 0.1, 0.9
 
 
 def linear_model(a=A, b=B):
     """y_{k+1} = a y_k + b u_k as a symbolic model file would hold it."""
-    layout = ModelLayout.narx(("y",), 1, 1)
-    expr = SymbolicExpression((parse("x0"), parse("x1")), (a, b), 0.0, tuple(layout.columns))
-    return SymbolicModel(layout, {"y": SNGPRegressor.from_dict(expr.to_dict())})
+    layout = NarxLayout(("y",), 1, 1)
+    expr = SymbolicExpression((parse("x0"), parse("x1")), (a, b), 0.0, layout.columns)
+    return SymbolicModel(layout, {"y": SymbolicExpression.from_dict(expr.to_dict())})
 
 
 def riccati(a=A, b=B, q=Q, r=R, gamma=GAMMA):
@@ -35,15 +36,15 @@ def test_value_iteration_converges_to_the_lqr_value():
     grid = np.linspace(-1.0, 1.0, 201)[:, None]
     actions = np.linspace(-2.0, 2.0, 401)  # fine: the discrete argmax ~ the continuous one
     tr = transitions(model, layout, grid, actions, reward)
-    reg = SNGPRegressor(population_size=100, n_generations=200, epoch_length=200, n_threads=1,
+    reg = SNGPRegressor(population_size=100, n_generations=200, epoch_length=200, n_climbs=1, warm_start=True,
                         function_set=("*", "+", "-", "square"), random_state=3, variable_names=["y[k]"])
 
     def fit_next(x, targets, j):
-        reg.fit(x, targets) if j == 1 else reg.refit(targets)
-        return SNGPRegressor.from_dict(reg.to_dict())
+        reg.fit(x, targets)  # warm: from the last iteration's population
+        return SymbolicExpression.from_dict(reg.to_dict())
 
-    values = value_iteration(tr, GAMMA, 80, fit_next)
-    assert len(values) == 81  # V_0 = 0 and one per iteration, all kept
+    values = [v for _, v, _ in value_iteration(tr, GAMMA, 80, fit_next)]
+    assert len(values) == 81  # V_0 = 0 and one per iteration
     v_star = -riccati() * grid[:, 0] ** 2
     err = np.abs(values[-1].predict(grid) - v_star).max()
     # Stated tolerance: 0.1 % of the largest |V*| on the grid (measured: 3e-5 relative;
@@ -72,19 +73,19 @@ def test_greedy_policy_is_the_argmax_and_refinement_never_worse():
     reward = QuadraticTracking("y", 0.0, input_weight=R).bind(layout)
     p = riccati()
     v_expr = SymbolicExpression((parse("square(x0)"),), (-p,), 0.0, ("y[k]",))
-    policy = GreedyPolicy(layout, linear_model(), SNGPRegressor.from_dict(v_expr.to_dict()),
-                          np.arange(-2.0, 2.01, 0.5), reward, GAMMA)
+    policy = GreedyPolicy(layout, linear_model(), v_expr, np.arange(-2.0, 2.01, 0.5), reward, GAMMA)
     y = 0.8
     q = [-(y * y + R * u * u) + GAMMA * -p * (A * y + B * u) ** 2 for u in policy.actions]
     assert policy.action([y]) == policy.actions[int(np.argmax(q))]
     u_opt = -GAMMA * p * A * B * y / (R + GAMMA * p * B * B)
-    j = int(policy.action_index([[y]])[0])
+    j = int(policy.best([[y]])[0][0])
     u_ref = policy.refine(np.array([y]), j)
     assert abs(u_ref - u_opt) < abs(policy.actions[j] - u_opt)
     assert abs(u_ref - u_opt) < 1e-3
     # Closed loop on the model, vectorised over starts: y shrinks to 0 from both sides.
-    ys, us, rs = simulate_on_model(policy, np.array([[1.0], [-1.0]]), 30)
-    assert np.all(np.abs(ys[:, -1, 0]) < 0.05) and np.all(rs <= 0)
+    run = rollout(ModelPlant(layout, policy.model), Greedy(policy), [[1.0], [-1.0]], 30, at_rest=True)
+    rs = rewards_along(reward, layout, run.y, run.u)
+    assert np.all(np.abs(run.y[:, -1, 0]) < 0.05) and np.all(rs <= 0)
 
 
 def test_values_off_the_data_are_clipped_to_the_possible_returns():
@@ -99,9 +100,9 @@ def test_values_off_the_data_are_clipped_to_the_possible_returns():
             return np.where(np.abs(x[:, 0]) <= 1.0, -x[:, 0] ** 2, 1e6)
 
     seen = []
-    values = value_iteration(tr, 0.9, 3, lambda x, t, j: seen.append(t.copy()) or Extrapolating())
+    values = list(value_iteration(tr, 0.9, 3, lambda x, t, j: seen.append(t.copy()) or Extrapolating()))
     assert max(t.max() for t in seen) <= 0.0
     unclipped = []
-    value_iteration(tr, 0.9, 3, lambda x, t, j: unclipped.append(t.copy()) or Extrapolating(), clip=False)
+    list(value_iteration(tr, 0.9, 3, lambda x, t, j: unclipped.append(t.copy()) or Extrapolating(), clip=False))
     assert max(t.max() for t in unclipped) > 1e5  # what the clip prevents
     assert len(values) == 4

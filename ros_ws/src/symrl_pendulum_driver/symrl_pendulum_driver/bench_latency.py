@@ -32,7 +32,7 @@ import time
 import rclpy
 from ament_index_python.packages import get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray
-from symrl_plants.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
+from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 from symrl_msgs.msg import Command, Measurement
 
 from .side_channel import SideChannel

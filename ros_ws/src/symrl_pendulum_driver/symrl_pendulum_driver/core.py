@@ -30,6 +30,7 @@ from enum import Enum
 from typing import Callable
 
 import serial
+from symrl_plants.specs import PENDULUM
 
 from . import protocol as p
 from .calibration import Calibration
@@ -62,9 +63,9 @@ class LinkState(str, Enum):
 class DriverConfig:
     port: str = "/dev/ttyACM0"
     baudrate: int = 115200
-    ts: float = 0.05
-    u_min: float = -5.0
-    u_max: float = 5.0
+    ts: float = PENDULUM.ts  # the rig's facts of record: symrl_plants.specs
+    u_min: float = PENDULUM.u_min
+    u_max: float = PENDULUM.u_max
     watchdog_periods: int = 2  # host watchdog: 0 V after this many Ts without a Command
     device_watchdog_periods: int = 2  # device watchdog, configured into the device
     counts_per_rev: int = 2000

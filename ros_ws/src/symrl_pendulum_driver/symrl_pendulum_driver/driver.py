@@ -37,7 +37,7 @@ from symrl_msgs.srv import Reset
 
 # The control path uses the QoS every symrl node uses, so a policy cannot tell
 # the driver from the simulator.
-from symrl_plants.qos import COMMAND_QOS, MEASUREMENT_PUB_QOS
+from symrl_common.qos import COMMAND_QOS, MEASUREMENT_PUB_QOS
 
 from .core import DriverConfig, DriverCore, DriverError, LinkState, Sample
 from .diagnostics import DiagnosticsReporter, key_values
@@ -52,9 +52,9 @@ RESET_REFUSAL = (
 PARAMETERS = {
     "port": ("/dev/ttyACM0", "serial port of the device (a pty or a stable symlink for the emulator)"),
     "baudrate": (115200, "serial baud rate (ignored by USB CDC devices and ptys)"),
-    "ts": (0.05, "sampling period Ts in s, configured into the device"),
-    "u_min": (-5.0, "lowest voltage sent, V; commands below are clipped"),
-    "u_max": (5.0, "highest voltage sent, V; commands above are clipped"),
+    "ts": (DriverConfig.ts, "sampling period Ts in s, configured into the device"),
+    "u_min": (DriverConfig.u_min, "lowest voltage sent, V; commands below are clipped"),
+    "u_max": (DriverConfig.u_max, "highest voltage sent, V; commands above are clipped"),
     "watchdog_periods": (2, "host watchdog: the voltage is 0 within this many Ts of the last Command"),
     "device_watchdog_periods": (2, "device watchdog, in Ts: 0 V if the host falls silent"),
     "counts_per_rev": (2000, "encoder counts per revolution of the link"),

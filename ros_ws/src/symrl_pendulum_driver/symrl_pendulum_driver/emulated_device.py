@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from symrl_plants.dynamics import make_plant
+from symrl_plants.specs import make_plant
 
 from . import protocol as p
 

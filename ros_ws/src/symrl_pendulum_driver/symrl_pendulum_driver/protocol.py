@@ -21,6 +21,7 @@ resynchronises on the next start-of-frame.
 
 from __future__ import annotations
 
+import binascii
 import math
 import struct
 from dataclasses import dataclass, field
@@ -91,26 +92,12 @@ class ProtocolError(ValueError):
 
 
 # --- CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF, no reflection, xorout 0 ----
-# check value: crc16_ccitt(b"123456789") == 0x29B1
-
-
-def _make_crc_table() -> tuple[int, ...]:
-    table = []
-    for byte in range(256):
-        crc = byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
-        table.append(crc & 0xFFFF)
-    return tuple(table)
-
-
-_CRC_TABLE = _make_crc_table()
+# check value: crc16_ccitt(b"123456789") == 0x29B1. binascii.crc_hqx is this CRC
+# (the CCITT polynomial, MSB first, no final xor) with the initial value given.
 
 
 def crc16_ccitt(data: bytes, crc: int = 0xFFFF) -> int:
-    for byte in data:
-        crc = ((crc << 8) & 0xFFFF) ^ _CRC_TABLE[((crc >> 8) ^ byte) & 0xFF]
-    return crc
+    return binascii.crc_hqx(data, crc)
 
 
 # --- frames -------------------------------------------------------------------

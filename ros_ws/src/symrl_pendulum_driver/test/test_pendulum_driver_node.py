@@ -19,7 +19,7 @@ from lifecycle_msgs.msg import Transition, TransitionEvent
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from symrl_plants.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
+from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 from std_srvs.srv import Trigger
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset

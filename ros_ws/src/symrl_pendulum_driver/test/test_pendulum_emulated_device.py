@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from symrl_plants.dynamics import make_plant
+from symrl_plants.specs import make_plant
 from symrl_pendulum_driver import protocol as p
 from symrl_pendulum_driver.emulator import EmulatedDevice, EmulatorParams
 

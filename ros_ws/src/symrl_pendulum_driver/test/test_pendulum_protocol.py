@@ -1,6 +1,5 @@
 """Framing, CRC, messages and the streaming parser (pure, no I/O)."""
 
-import binascii
 import math
 import pathlib
 import random
@@ -49,13 +48,23 @@ VECTORS = [
 ]
 
 
+def bitwise_crc(data: bytes) -> int:
+    """The README's bitwise C version, line for line: the oracle a firmware author has."""
+    crc = 0xFFFF
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+    return crc
+
+
 def test_crc_check_value_and_independent_oracle():
     assert p.crc16_ccitt(b"123456789") == 0x29B1  # the catalogue check value of CRC-16/CCITT-FALSE
     assert p.crc16_ccitt(b"") == 0xFFFF
     rng = random.Random(1)
     for _ in range(200):
         data = bytes(rng.randrange(256) for _ in range(rng.randrange(80)))
-        assert p.crc16_ccitt(data) == binascii.crc_hqx(data, 0xFFFF)
+        assert p.crc16_ccitt(data) == bitwise_crc(data)
 
 
 @pytest.mark.parametrize("name,msg_type,seq,payload,expected", VECTORS, ids=[v[0] for v in VECTORS])

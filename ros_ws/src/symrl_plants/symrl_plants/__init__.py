@@ -1,1 +1,1 @@
-"""symrl_plants: plant dynamics (pure numpy) and the simulator node."""
+"""symrl_plants: plant specs and dynamics (pure numpy, no ROS) and the simulator node."""

@@ -42,28 +42,35 @@ def rk4_step(deriv, state: np.ndarray, u: float, h: float) -> np.ndarray:
     return state + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Plant:
-    """What every plant declares, and the integration loop they share."""
+    """What every simulated plant declares, and the integration loop they share.
+
+    name, ts, the input limits and the output names are the plant's facts of
+    record in specs.py, which builds plants (``make_plant``); a model class
+    adds what only the model knows: its states, which of them are measured,
+    its default state, its physical parameters.
+    """
 
     name: str
     ts: float
-    state_names: tuple[str, ...]
     output_names: tuple[str, ...]
-    output_index: tuple[int, ...]  # which state entries are measured
-    actions: tuple[float, ...]  # the paper's discrete action set U
     u_min: float
     u_max: float
+    state_names: tuple[str, ...]
+    output_index: tuple[int, ...]  # which state entries are measured
     default_state: tuple[float, ...]
     substeps: int
 
     def __post_init__(self):
         if self.substeps < 1:
             raise ValueError(f"{self.name}: substeps must be >= 1, got {self.substeps}")
-
-    @property
-    def action_array(self) -> np.ndarray:
-        return np.asarray(self.actions, dtype=float)
+        if not (self.ts > 0 and self.u_min <= self.u_max):
+            raise ValueError(f"{self.name}: needs ts > 0 and u_min <= u_max, got ts={self.ts}, "
+                             f"limits [{self.u_min}, {self.u_max}]")
+        if len(self.output_names) != len(self.output_index):
+            raise ValueError(f"{self.name}: {len(self.output_names)} output names for "
+                             f"{len(self.output_index)} measured states")
 
     def saturate(self, u: float) -> float:
         """The input actually applied: clipped to [u_min, u_max]."""
@@ -110,18 +117,12 @@ class Plant:
         return np.array(out)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ArmPlant(Plant):
     """1-DOF robot arm, eq. (14), with the paper's parameters (section III-B)."""
 
-    name: str = "arm"
-    ts: float = 0.05
     state_names: tuple[str, ...] = ("alpha", "alpha_dot")
-    output_names: tuple[str, ...] = ("alpha",)
     output_index: tuple[int, ...] = (0,)
-    actions: tuple[float, ...] = tuple(float(v) for v in range(-5, 6))
-    u_min: float = -5.0
-    u_max: float = 5.0
     default_state: tuple[float, ...] = (0.0, 0.0)
     substeps: int = ARM_SUBSTEPS
     J: float = 1.7937e-4  # kg m^2
@@ -144,7 +145,7 @@ class ArmPlant(Plant):
         return np.array([omega, torque / self.J])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class HopperPlant(Plant):
     """Vertical hopping robot, eqs. (9)-(11) with x fixed to 0 (section III-A).
 
@@ -152,14 +153,8 @@ class HopperPlant(Plant):
     alone is damped by b. kappa = kappa_nominal + u.
     """
 
-    name: str = "hopper"
-    ts: float = 0.002
     state_names: tuple[str, ...] = ("y1", "v1", "y2", "v2")
-    output_names: tuple[str, ...] = ("y1", "y2")
     output_index: tuple[int, ...] = (0, 2)
-    actions: tuple[float, ...] = (-200.0, -100.0, 0.0, 100.0, 200.0)
-    u_min: float = -200.0
-    u_max: float = 200.0
     default_state: tuple[float, ...] = (1.2, 0.0, 0.2, 0.0)
     substeps: int = HOPPER_SUBSTEPS
     g: float = 9.81
@@ -189,29 +184,11 @@ class HopperPlant(Plant):
         return state
 
 
-PLANTS = {"arm": ArmPlant, "hopper": HopperPlant}
-
-
-def make_plant(name: str, **overrides) -> Plant:
-    """A plant by name ('arm' or 'hopper'), with optional parameter overrides."""
-    try:
-        cls = PLANTS[name]
-    except KeyError:
-        raise ValueError(f"unknown plant {name!r}; known: {sorted(PLANTS)}") from None
-    known = {f for f in cls.__dataclass_fields__}
-    bad = sorted(set(overrides) - known)
-    if bad:
-        raise ValueError(f"plant {name!r} has no parameter(s) {bad}")
-    return cls(**overrides)
-
-
 __all__ = [
     "ARM_SUBSTEPS",
     "HOPPER_SUBSTEPS",
     "ArmPlant",
     "HopperPlant",
-    "PLANTS",
     "Plant",
-    "make_plant",
     "rk4_step",
 ]

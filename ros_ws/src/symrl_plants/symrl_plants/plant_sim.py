@@ -17,7 +17,7 @@ Parameters:
 
 The physics lives in symrl_plants.dynamics; this node only adapts it to ROS.
 Run as an executable, the command subscription is served on the main thread
-by control_path.py (for the hopper's 1000 steps/s in lockstep), the timers
+by symrl_common.control_path (for the hopper's 1000 steps/s in lockstep), the timers
 and the reset service on an executor thread.
 """
 
@@ -27,17 +27,16 @@ import math
 import threading
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
 
-from symrl_plants import control_path
-from symrl_plants.dynamics import Plant, make_plant
-from symrl_plants.qos import COMMAND_QOS, MEASUREMENT_PUB_QOS
+from symrl_common import control_path, node_main
+from symrl_plants.dynamics import Plant
+from symrl_plants.specs import make_plant
+from symrl_common.qos import COMMAND_QOS, MEASUREMENT_PUB_QOS
 
 MODES = ("realtime", "lockstep")
 
@@ -196,21 +195,7 @@ class PlantSim(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlantSim()
-        control_path.spin(node, node.sub, node.lock)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as err:
-        # Bad parameters: say which, exit non-zero.
-        print(f"plant_sim: {err}", flush=True)
-        raise SystemExit(2) from None
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    node_main.run(PlantSim, "plant_sim", args)
 
 
 if __name__ == "__main__":

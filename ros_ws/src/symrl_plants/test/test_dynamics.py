@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from symrl_plants.dynamics import ARM_SUBSTEPS, HOPPER_SUBSTEPS, make_plant
+from symrl_plants.dynamics import ARM_SUBSTEPS, HOPPER_SUBSTEPS
+from symrl_plants.specs import make_plant, spec_of
 from symrl_plants.heuristics import hopper_heuristic
 
 
@@ -131,7 +132,7 @@ def test_default_substeps_are_well_below_model_rmse():
     )
     # The paper's best arm model has RMSE 4.43e-3 rad.
     assert np.sqrt(np.mean(arm_err**2)) < 4.43e-4
-    u_hop = rng.choice(make_plant("hopper").action_array, 2000)
+    u_hop = rng.choice(np.array(spec_of("hopper").actions), 2000)
     hop_err = one_step_errors("hopper", HOPPER_SUBSTEPS, [1.2, 0.0, 0.2, 0.0], u_hop, 200)
     print(f"hopper, {HOPPER_SUBSTEPS} sub-steps: one-step error max {hop_err.max():.2e} m")
     # The paper's best hopper y1 model has RMSE 2.30e-6 m.

@@ -13,9 +13,9 @@ from rclpy.parameter import Parameter
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
 
-from symrl_plants.dynamics import make_plant
+from symrl_plants.specs import make_plant, spec_of
 from symrl_plants.plant_sim import PlantSim
-from symrl_plants.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
+from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 
 
 class Controller(Node):
@@ -51,7 +51,7 @@ def graph(context, sim, controller):
 def test_lockstep_matches_pure_dynamics_exactly(rclpy_context, spin_until, plant_name, n_steps):
     plant = make_plant(plant_name)
     rng = np.random.default_rng(3)
-    inputs = rng.choice(plant.action_array, n_steps)
+    inputs = rng.choice(spec_of(plant_name).actions, n_steps)
     sim = make_sim(rclpy_context, plant=plant_name, mode="lockstep")
     ctl = Controller(rclpy_context, inputs)
     executor = graph(rclpy_context, sim, ctl)

@@ -5,7 +5,7 @@ function node, Gaussian noise for a constant or a transformed variable's
 coefficient). It is kept when the model's training error does not grow, and
 undone otherwise; equal error is kept, so neutral changes drift freely.
 
-Epochs: each epoch starts ``n_threads`` independent climbs from the best
+Epochs: each epoch starts ``n_climbs`` independent climbs from the best
 population so far, each with its own random stream, and the best of them goes
 on (ties: the lower thread). The climbs of an epoch run one after another in
 this process: the result is the same whatever machine runs it. After each
@@ -109,7 +109,7 @@ def used_transformed_variables(state: SearchState) -> list[int]:
     return sorted(i for i in seen if pop.kind[i] == LTV)
 
 
-def run_epochs(state: SearchState, seed: int, n_epochs: int, epoch_length: int, n_threads: int,
+def run_epochs(state: SearchState, seed: int, n_epochs: int, epoch_length: int, n_climbs: int,
                const_sigma: float, ltv_iterations: int, early_stop_epochs: int | None = None,
                callback=None) -> SearchState:
     """Evolve for n_epochs epochs of epoch_length generations; the best state."""
@@ -118,9 +118,9 @@ def run_epochs(state: SearchState, seed: int, n_epochs: int, epoch_length: int, 
         e = state.epochs_done
         start_rss = state.rss
         best = None
-        for t in range(n_threads):
+        for t in range(n_climbs):
             # The last climb may work on ``state`` itself: the others copied it first.
-            s = state if t == n_threads - 1 else state.copy()
+            s = state if t == n_climbs - 1 else state.copy()
             climb(s, epoch_length, derived_random(seed, 1, e, t), const_sigma)
             if ltv_iterations > 0:
                 nodes = used_transformed_variables(s)

@@ -39,14 +39,16 @@ def normalized_weights(n: int, sample_weight) -> np.ndarray:
     """Weights >= 0 summing to 1 (uniform when None); ValueError if unusable."""
     if sample_weight is None:
         return np.full(n, 1.0 / n)
-    w = np.asarray(sample_weight, dtype=float).reshape(-1)
+    w = np.asarray(sample_weight, dtype=float)
+    if w.ndim != 1:
+        raise ValueError(f"sample_weight must be 1-D, got shape {w.shape}")
     if w.shape[0] != n:
         raise ValueError(f"sample_weight has {w.shape[0]} entries for {n} rows")
     if not np.all(np.isfinite(w)) or np.any(w < 0):
         raise ValueError("sample_weight must be finite and >= 0")
     total = w.sum()
     if not total > 0:
-        raise ValueError("sample_weight must have a positive sum")
+        raise ValueError("sample_weight must not be all zero (its sum must be positive)")
     return w / total
 
 

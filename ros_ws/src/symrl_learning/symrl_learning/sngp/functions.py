@@ -91,6 +91,14 @@ class Function:
     to_sympy: Callable
     infix: bool = False  # printed as "(a op b)" instead of "name(a)"
 
+    def __reduce__(self):
+        # Pickled by name (a fitted estimator keeps its population, whose nodes refer to these).
+        return (_by_name, (self.name,))
+
+
+def _by_name(name: str) -> "Function":
+    return FUNCTIONS[name]
+
 
 FUNCTIONS: dict[str, Function] = {
     f.name: f

@@ -78,6 +78,10 @@ class SymbolicExpression:
         memo: dict = {}
         return [evaluate(f, X, memo) for f in self.features]
 
+    def __getstate__(self):
+        # The compiled program (and its work arrays) is rebuilt on first use, not pickled.
+        return {k: v for k, v in self.__dict__.items() if k not in ("program", "_coef_array")}
+
     @cached_property
     def program(self) -> Program:
         """The features as one straight-line program (program.py), built on first use."""

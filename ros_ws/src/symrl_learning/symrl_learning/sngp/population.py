@@ -201,10 +201,6 @@ class Population:
         self.vals[i] = self._compute(i)
         self.dirty[i] = False
 
-    def evaluate_all(self):
-        for i in range(self.layout.size):
-            self.evaluate(i)
-
     def full_outputs(self) -> list[np.ndarray]:
         """Every node's output recomputed from scratch (for checking the cache)."""
         out: list = [None] * self.layout.size

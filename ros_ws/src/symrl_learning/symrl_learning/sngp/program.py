@@ -24,7 +24,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .expression import Call, Const, Node, Var, evaluate
+from .expression import Const, Node, Var, evaluate
 from .functions import LIMIT
 
 # Opcodes; cube and bent_identity expand into the same operations, in the same

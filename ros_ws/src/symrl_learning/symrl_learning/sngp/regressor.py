@@ -1,32 +1,42 @@
-"""SNGPRegressor: the scikit-learn style estimator around the SNGP search.
+"""SNGPRegressor: SNGP symbolic regression as a scikit-learn estimator.
 
 Defaults are the paper's Table I (population 500, 30 000 generations, depth 7,
 10 features) with the authors' epoch scheme (30 epochs x 1000 generations, 2
 climbs per epoch) and a 50-node head pool.
 
-Warm start (symbolic value iteration): after a fit, ``refit(y_new,
-n_generations)`` continues from the current population on the same X: the
-cached node outputs and the Gram matrix of the head pool are kept, only the
-target-dependent parts are recomputed, so a refit costs its generations and
-nothing else. ``fit(X, y, warm_start=True)`` does the same when X is the
-previous X (compared exactly), and otherwise re-evaluates the kept population
-on the new X.
+It is a scikit-learn regressor (``RegressorMixin``, ``BaseEstimator``): input
+validation is scikit-learn's (``validate_data``: ``n_features_in_``, and
+``feature_names_in_`` when fitted on a DataFrame), predicting before fitting
+raises ``NotFittedError``, parameters are set in ``__init__`` only and never
+changed by fitting, so ``clone``, ``Pipeline``, ``cross_val_score`` and
+``GridSearchCV`` work on it, and ``check_estimator`` passes
+(test_sngp_sklearn.py lists the two checks that cannot apply and why).
+
+Warm start (symbolic value iteration): with ``warm_start=True`` a second
+``fit`` continues from the current population. When X is the previous X
+(compared exactly) the cached node outputs and the Gram matrix of the head
+pool are kept and only the target-dependent parts are recomputed, so the fit
+costs its generations and nothing else; with another X the kept population is
+re-evaluated on it.
 """
 
 from __future__ import annotations
 
-import inspect
 import math
 
 import numpy as np
+from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.utils import check_random_state
+from sklearn.utils.validation import check_is_fitted, validate_data
 
 from .blas import single_threaded_blas
 from .engine import SearchState, derived_random, run_epochs
+from .expression import Const, Var, fold_constants
 from .features import FeaturePool, normalized_weights
 from .functions import HOPPER_SET, resolve_function_set
 from .model import SymbolicExpression
 from .population import Layout, Population
-from .expression import Const, Var, fold_constants
+
 
 class _Weights:
     """Already-normalized weights (internal: skips re-normalizing)."""
@@ -38,7 +48,7 @@ class _Weights:
 ABSURD_RATIO = 1e8  # a feature contributing this many times the target's spread is absurd
 
 
-class SNGPRegressor:
+class SNGPRegressor(RegressorMixin, BaseEstimator):
     """Single Node Genetic Programming symbolic regression (Kubalik et al.).
 
     Parameters
@@ -46,8 +56,9 @@ class SNGPRegressor:
     population_size : nodes in the population array (all kinds together).
     n_generations : generations per climb in total; run as epochs of ``epoch_length``.
     epoch_length : generations per epoch.
-    n_threads : climbs started from the best population in each epoch (run one
-        after another; each costs its generations).
+    n_climbs : independent climbs started from the best population in each
+        epoch; the best goes on. They run one after another in this process
+        (each costs its generations), so the result does not depend on the machine.
     max_depth : depth limit of every node (a terminal has depth 1).
     n_features : at most this many evolved features in the model.
     n_head : head nodes, the pool features are picked from.
@@ -59,12 +70,18 @@ class SNGPRegressor:
     early_stop_epochs : stop after this many epochs without improvement (None: never).
     tol : relative residual variance under which a feature counts as dependent.
     min_gain : share of the target variance (after the linear terms) a feature must explain.
-    random_state : int seed (None: drawn at fit time; ``seed_`` records it).
-    warm_start : default for ``fit(..., warm_start=)``.
-    variable_names : names of the input columns (default x0..x{n-1}).
+    random_state : int, RandomState or None (drawn at fit time; ``seed_`` records the seed used).
+    warm_start : a later ``fit`` continues from the population of the last one.
+    variable_names : names of the input columns in the expression's ``variables_``
+        (default: ``feature_names_in_`` of a DataFrame, else x0..x{n-1}).
+
+    Fitted attributes: ``model_`` (the expression as data), ``expression_``,
+    ``features_``, ``coef_``, ``intercept_``, ``complexity_``, ``variables_``,
+    ``train_rmse_``, ``seed_``, ``n_generations_done_``, ``n_epochs_done_``,
+    ``n_features_in_`` (and ``feature_names_in_``).
     """
 
-    def __init__(self, population_size=500, n_generations=30000, epoch_length=1000, n_threads=2,
+    def __init__(self, population_size=500, n_generations=30000, epoch_length=1000, n_climbs=2,
                  max_depth=7, n_features=10, n_head=50, n_constants=10, n_transformed=10,
                  function_set=HOPPER_SET, linear_terms=True, const_sigma=0.3, ltv_iterations=100,
                  early_stop_epochs=None, tol=1e-10, min_gain=1e-12, random_state=None, warm_start=False,
@@ -72,7 +89,7 @@ class SNGPRegressor:
         self.population_size = population_size
         self.n_generations = n_generations
         self.epoch_length = epoch_length
-        self.n_threads = n_threads
+        self.n_climbs = n_climbs
         self.max_depth = max_depth
         self.n_features = n_features
         self.n_head = n_head
@@ -88,64 +105,22 @@ class SNGPRegressor:
         self.random_state = random_state
         self.warm_start = warm_start
         self.variable_names = variable_names
-        self._state: SearchState | None = None
-
-    # ------------------------------------------------------ sklearn plumbing
-
-    @classmethod
-    def _param_names(cls):
-        sig = inspect.signature(cls.__init__)
-        return [p for p in sig.parameters if p != "self"]
-
-    def get_params(self, deep=True) -> dict:
-        return {name: getattr(self, name) for name in self._param_names()}
-
-    def set_params(self, **params) -> "SNGPRegressor":
-        valid = set(self._param_names())
-        for key, value in params.items():
-            if key not in valid:
-                raise ValueError(f"invalid parameter {key!r} for SNGPRegressor; valid: {sorted(valid)}")
-            setattr(self, key, value)
-        return self
-
-    def __repr__(self):
-        return f"SNGPRegressor(random_state={self.random_state!r}, n_generations={self.n_generations!r})"
-
-    def __getstate__(self):
-        return self.__dict__.copy()
 
     # --------------------------------------------------------------- fitting
 
-    def _check_X(self, X, n_vars=None) -> np.ndarray:
-        X = np.asarray(X, dtype=float)
-        if X.ndim != 2 or X.shape[0] < 1 or X.shape[1] < 1:
-            raise ValueError(f"X must be a non-empty 2-D array, got shape {X.shape}")
-        if n_vars is not None and X.shape[1] != n_vars:
-            raise ValueError(f"X has {X.shape[1]} columns, the model has {n_vars} inputs")
-        if not np.all(np.isfinite(X)):
-            raise ValueError("X must be finite")
-        return X
-
-    def _check_y(self, y, n) -> np.ndarray:
-        y = np.asarray(y, dtype=float).reshape(-1)
-        if y.shape[0] != n:
-            raise ValueError(f"y has {y.shape[0]} entries for {n} rows of X")
-        if not np.all(np.isfinite(y)):
-            raise ValueError("y must be finite")
-        return y
-
     def _seed(self) -> int:
-        if self.random_state is None:
-            return int(np.random.SeedSequence().generate_state(1, np.uint64)[0] >> 1)
         if isinstance(self.random_state, (int, np.integer)) and not isinstance(self.random_state, bool):
             return int(self.random_state)
-        raise ValueError(f"random_state must be an int or None, got {self.random_state!r}")
+        if self.random_state is None:
+            return int(np.random.SeedSequence().generate_state(1, np.uint64)[0] >> 1)
+        return int(check_random_state(self.random_state).randint(0, 2**31 - 1))
 
-    def _epoch_plan(self, n_generations: int) -> list[tuple[int, int]]:
+    def _epoch_plan(self) -> list[tuple[int, int]]:
         """(number of epochs, epoch length) blocks covering n_generations per climb."""
-        if n_generations < 0 or self.epoch_length < 1:
-            raise ValueError("n_generations must be >= 0 and epoch_length >= 1")
-        full, rest = divmod(int(n_generations), int(self.epoch_length))
+        if int(self.n_generations) < 0 or int(self.epoch_length) < 1:
+            raise ValueError(f"n_generations must be >= 0 and epoch_length >= 1, got {self.n_generations} "
+                             f"and {self.epoch_length}")
+        full, rest = divmod(int(self.n_generations), int(self.epoch_length))
         plan = [(full, int(self.epoch_length))] if full else []
         return plan + ([(1, rest)] if rest else [])
 
@@ -160,17 +135,17 @@ class SNGPRegressor:
         return FeaturePool(X, y, w, int(self.n_head), int(self.n_features), bool(self.linear_terms),
                            float(self.tol), float(self.min_gain))
 
-    def fit(self, X, y, sample_weight=None, warm_start=None, callback=None) -> "SNGPRegressor":
+    def fit(self, X, y, sample_weight=None, callback=None) -> "SNGPRegressor":
         """Evolve a model of y from X (n x n_vars); ``callback(state)`` after each epoch."""
-        with single_threaded_blas():
-            return self._fit(X, y, sample_weight, warm_start, callback)
-
-    def _fit(self, X, y, sample_weight, warm_start, callback) -> "SNGPRegressor":
-        X = self._check_X(X)
-        y = self._check_y(y, X.shape[0])
+        X, y = validate_data(self, X, y, y_numeric=True, dtype=np.float64, order="C", ensure_min_samples=2)
+        y = np.asarray(y, dtype=float)
         w = normalized_weights(X.shape[0], sample_weight)
-        warm = self.warm_start if warm_start is None else warm_start
-        state = self._state if warm else None
+        self._epoch_plan()  # refuse a bad budget before any work
+        with single_threaded_blas():
+            return self._fit(X, y, w, callback)
+
+    def _fit(self, X, y, w, callback) -> "SNGPRegressor":
+        state = getattr(self, "_state", None) if self.warm_start else None
         if state is not None and state.pop.X is not None and state.pop.layout.n_vars == X.shape[1]:
             seed = self.seed_
             same_X = state.pop.X.shape == X.shape and np.array_equal(state.pop.X, X)
@@ -187,24 +162,8 @@ class SNGPRegressor:
             state = self._new_state(X, y, w, seed)
             state.rebuild_pool()
         self.seed_ = seed
-        return self._evolve(state, X, y, w, int(self.n_generations), callback)
-
-    def refit(self, y, n_generations=None, sample_weight=None, callback=None) -> "SNGPRegressor":
-        """Continue from the current population on the same X with a new target."""
-        if self._state is None or self._state.pop.X is None:
-            raise RuntimeError("refit needs a fitted SNGPRegressor that kept its population")
-        X = self._state.pop.X
-        saved = self.n_generations
-        try:
-            if n_generations is not None:
-                self.n_generations = int(n_generations)
-            return self.fit(X, y, sample_weight=sample_weight, warm_start=True, callback=callback)
-        finally:
-            self.n_generations = saved
-
-    def _evolve(self, state, X, y, w, n_generations, callback) -> "SNGPRegressor":
-        for n_epochs, length in self._epoch_plan(n_generations):
-            state = run_epochs(state, self.seed_, n_epochs, length, int(self.n_threads),
+        for n_epochs, length in self._epoch_plan():
+            state = run_epochs(state, self.seed_, n_epochs, length, int(self.n_climbs),
                                float(self.const_sigma), int(self.ltv_iterations),
                                self.early_stop_epochs, callback)
         self._state = state
@@ -215,7 +174,8 @@ class SNGPRegressor:
 
     def _names(self, n_vars) -> tuple[str, ...]:
         if self.variable_names is None:
-            return tuple(f"x{i}" for i in range(n_vars))
+            given = getattr(self, "feature_names_in_", None)
+            return tuple(str(v) for v in given) if given is not None else tuple(f"x{i}" for i in range(n_vars))
         names = tuple(str(v) for v in self.variable_names)
         if len(names) != n_vars:
             raise ValueError(f"variable_names has {len(names)} names for {n_vars} inputs")
@@ -242,7 +202,6 @@ class SNGPRegressor:
 
     def _extract(self, state: SearchState, X, y, w):
         model = self.model_of(state, X, y, _Weights(w))
-        self.model_ = model
         self._set_fitted(model)
         resid = model.predict(X) - y
         self.train_rmse_ = float(math.sqrt(float(w @ (resid * resid))))
@@ -250,6 +209,7 @@ class SNGPRegressor:
         self.n_epochs_done_ = state.epochs_done
 
     def _set_fitted(self, model: SymbolicExpression):
+        self.model_ = model
         self.expression_ = model.text()
         self.features_ = model.feature_texts
         self.coef_ = np.array(model.coef, dtype=float)
@@ -260,27 +220,15 @@ class SNGPRegressor:
 
     # ------------------------------------------------------------- using it
 
-    def _fitted(self) -> SymbolicExpression:
-        model = getattr(self, "model_", None)
-        if model is None:
-            raise RuntimeError("this SNGPRegressor is not fitted yet")
-        return model
-
     def predict(self, X) -> np.ndarray:
-        model = self._fitted()
-        return model.predict(self._check_X(X, model.n_vars))
-
-    def score(self, X, y, sample_weight=None) -> float:
-        """Coefficient of determination R^2 (scikit-learn convention)."""
-        y = np.asarray(y, dtype=float).reshape(-1)
-        w = normalized_weights(len(y), sample_weight)
-        resid = y - self.predict(X)
-        dev = y - w @ y
-        return float(1.0 - (w @ (resid * resid)) / (w @ (dev * dev)))
+        check_is_fitted(self)
+        X = validate_data(self, X, reset=False, dtype=np.float64, order="C")
+        return self.model_.predict(X)
 
     def to_sympy(self, symbols=None):
         """The model as a sympy expression (readable symbols from ``variables_``)."""
-        return self._fitted().to_sympy(symbols)
+        check_is_fitted(self)
+        return self.model_.to_sympy(symbols)
 
     def to_latex(self, **kwargs) -> str:
         import sympy
@@ -289,7 +237,8 @@ class SNGPRegressor:
 
     def to_dict(self) -> dict:
         """The fitted model as JSON-ready data (see model.py for the fields)."""
-        return self._fitted().to_dict()
+        check_is_fitted(self)
+        return self.model_.to_dict()
 
     @classmethod
     def from_dict(cls, d, **params) -> "SNGPRegressor":
@@ -298,9 +247,7 @@ class SNGPRegressor:
         Raises ModelDictError (a ValueError) naming the malformed field.
         """
         model = SymbolicExpression.from_dict(d)
-        est = cls(**params)
-        est.variable_names = list(model.variables)
-        est.model_ = model
+        est = cls(**{"variable_names": list(model.variables), **params})
         est._set_fitted(model)
         return est
 

@@ -1,50 +1,22 @@
 """Many independent SNGP runs, selection on validation RMSE (the paper's protocol).
 
 Run i gets the seed derived from (seed, i) by numpy's SeedSequence, so the
-runs, and hence the selected model, are the same whatever ``n_jobs`` is: the
-workers only change where each run is computed.
+runs, and hence the selected model, are the same whatever executor computes
+them and however many workers it has (parallel/executor.py).
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
-import os
-import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from symrl_learning.parallel import make_executor
+
 from .regressor import SNGPRegressor
-
-
-@contextmanager
-def worker_pool(n_jobs: int):
-    """A process pool that an interrupt or error stops at once.
-
-    The plain ``with ProcessPoolExecutor()`` exit waits for every queued run,
-    so Ctrl-C (or SIGINT from an orchestrator) would go on for minutes; here
-    the queued runs are cancelled and the busy workers terminated. Not fork:
-    the caller may be a ROS node with live threads.
-    """
-    import multiprocessing as mp
-
-    methods = mp.get_all_start_methods()
-    ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
-    pool = ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx)
-    try:
-        yield pool
-    except BaseException:
-        workers = list((getattr(pool, "_processes", None) or {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in workers:
-            proc.terminate()
-        for proc in workers:
-            proc.join(timeout=5)
-        raise
-    pool.shutdown(wait=True)
 
 
 def run_seeds(seed: int, n_runs: int) -> list[int]:
@@ -101,8 +73,8 @@ def select_best(val_rmse) -> int:
     return int(np.argmin(v))
 
 
-def _one_run(job):
-    index, seed, params, X_train, y_train, X_val, y_val, w_train, w_val, keep_state, trace = job
+def _one_run(job, params, X_train, y_train, X_val, y_val, w_train, w_val, keep_state, trace):
+    index, seed = job
     t0, c0 = time.perf_counter(), time.process_time()
     model = SNGPRegressor(**params).set_params(random_state=seed)
     steps: list = []
@@ -119,22 +91,16 @@ def _one_run(job):
     return index, model, model.train_rmse_, val, time.perf_counter() - t0, steps, time.process_time() - c0
 
 
-def _print_progress(p: dict):
-    eta = p["eta_s"]
-    eta_txt = "?" if eta is None else f"{eta:.0f}s"
-    print(f"[sngp] runs {p['done']}/{p['total']}  best val RMSE {p['best_val_rmse']:.4g}  "
-          f"elapsed {p['elapsed_s']:.0f}s  left ~{eta_txt}", file=sys.stderr, flush=True)
-
-
-def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, progress=None,
+def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, executor=None, progress=None,
              sample_weight=None, val_sample_weight=None, keep_state=False, trace=False,
              **params) -> RunsResult:
     """n_runs independent fits with derived seeds; all kept, best on validation RMSE.
 
     params are SNGPRegressor parameters (random_state is set per run).
-    progress: None, True (a line on stderr per finished run) or a callable
-    taking a dict with done, total, best_val_rmse, elapsed_s, eta_s.
-    n_jobs: worker processes (-1: all CPUs); results do not depend on it.
+    executor: where the runs are computed (parallel/executor.py); default: the
+    local executor with n_jobs workers (-1: all CPUs). Results do not depend on either.
+    progress: None or a callable taking a dict with done, total, best_val_rmse,
+    elapsed_s, eta_s after each finished run.
     keep_state: keep each run's population (memory: nodes x rows floats per run).
     trace: record (seconds, validation RMSE) after every epoch of every run, in ``traces``.
     """
@@ -142,46 +108,36 @@ def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, progre
         raise ValueError("n_runs must be >= 1")
     params = dict(params)
     params.pop("random_state", None)
-    bad = sorted(set(params) - set(SNGPRegressor._param_names()))
+    bad = sorted(set(params) - set(SNGPRegressor().get_params()))
     if bad:  # fail before any run starts
         raise ValueError(f"invalid SNGPRegressor parameter(s) {bad}")
     seeds = run_seeds(seed, n_runs)
-    X_train = np.asarray(X_train, dtype=float)
-    X_val = np.asarray(X_val, dtype=float)
-    jobs = [(i, s, params, X_train, y_train, X_val, y_val, sample_weight, val_sample_weight, keep_state, trace)
-            for i, s in enumerate(seeds)]
-    if n_jobs is None or n_jobs == 0:
-        n_jobs = 1
-    if n_jobs < 0:
-        n_jobs = os.cpu_count() or 1
-    n_jobs = min(int(n_jobs), n_runs)
-    report = _print_progress if progress is True else (progress or None)
+    own = executor is None
+    if own:
+        executor = make_executor(-1 if n_jobs is not None and n_jobs < 0 else max(1, int(n_jobs or 1)))
+    shared = dict(params=params, X_train=np.asarray(X_train, dtype=float), y_train=y_train,
+                  X_val=np.asarray(X_val, dtype=float), y_val=y_val, w_train=sample_weight, w_val=val_sample_weight,
+                  keep_state=keep_state, trace=trace)
     results: list = [None] * n_runs
     t0 = time.perf_counter()
     best = math.inf
-
-    def finished(res, done):
-        nonlocal best
-        results[res[0]] = res
-        best = min(best, res[3]) if math.isfinite(res[3]) else best
-        if report is not None:
-            elapsed = time.perf_counter() - t0
-            eta = elapsed / done * (n_runs - done) if done else None
-            report({"done": done, "total": n_runs, "best_val_rmse": best, "elapsed_s": elapsed, "eta_s": eta})
-
-    if n_jobs == 1:
-        for done, job in enumerate(jobs, 1):
-            finished(_one_run(job), done)
-    else:
-        with worker_pool(n_jobs) as pool:
-            futures = [pool.submit(_one_run, job) for job in jobs]
-            for done, fut in enumerate(as_completed(futures), 1):
-                finished(fut.result(), done)
+    runs = executor.map_unordered(_one_run, list(enumerate(seeds)), shared)
+    with contextlib.ExitStack() as stack:
+        if own:
+            stack.enter_context(executor)
+        stack.enter_context(contextlib.closing(runs))  # an error or Ctrl-C here stops the workers too
+        for done, res in enumerate(runs, 1):
+            results[res[0]] = res
+            best = min(best, res[3]) if math.isfinite(res[3]) else best
+            if progress is not None:
+                elapsed = time.perf_counter() - t0
+                progress({"done": done, "total": n_runs, "best_val_rmse": best, "elapsed_s": elapsed,
+                          "eta_s": elapsed / done * (n_runs - done)})
     models = [r[1] for r in results]
     train = np.array([r[2] for r in results], dtype=float)
     val = np.array([r[3] for r in results], dtype=float)
     secs = np.array([r[4] for r in results], dtype=float)
     return RunsResult(models, seeds, train, val, secs, select_best(val),
-                      wall_seconds=time.perf_counter() - t0, n_jobs=n_jobs,
+                      wall_seconds=time.perf_counter() - t0, n_jobs=min(executor.n_workers, n_runs),
                       traces=[r[5] for r in results] if trace else [],
                       cpu_seconds=np.array([r[6] for r in results], dtype=float))

@@ -1,0 +1,7 @@
+"""symrl_common: what every node of symrl shares.
+
+- ``qos``: the QoS profiles of the control path (measurement, command);
+- ``control_path``: serving a node's control-path subscription without rclpy's executor;
+- ``node_main``: the one ``main()`` of a node (init, spin, clean exit, exit codes);
+- ``processes``: starting installed nodes as processes and stopping them all (no ROS import).
+"""

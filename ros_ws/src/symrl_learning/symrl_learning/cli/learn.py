@@ -1,0 +1,83 @@
+"""learn: bags in, model.json and policy.json out (sections II-III of the paper).
+
+    learn BAG [BAG ...] --config learn_arm.yaml --out DIR [--preset small] [--jobs N] [--seed S]
+
+Reads the Measurement topic of each bag, fits one SNGP process model per
+output (n_r runs, best on validation), runs symbolic value iteration n_r
+times, selects the V-function whose greedy policy collects the most reward on
+the symbolic model, checks it on the physical model where the plant has one,
+and writes model.json, policy.json, value_functions.jsonl and report/.
+
+Everything is written into DIR.partial and renamed to DIR at the end, so an
+interrupted learn leaves nothing that looks finished; re-running starts over.
+The same seed and data give the same artifacts whatever --jobs is.
+Exit status: 0 done, 2 bad input (config, bag, output), 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import threading
+from contextlib import contextmanager
+from dataclasses import replace
+from pathlib import Path
+
+from symrl_learning.core.narx import NarxError
+from symrl_learning.io.bags import BagError
+from symrl_learning.io.jsonfile import ArtifactError
+from symrl_learning.io.learn_config import ConfigError, load_config
+from symrl_learning.parallel import make_executor
+from symrl_learning.pipeline.learn import LearnError, learn
+from symrl_learning.report.summary import learn_summary
+
+
+@contextmanager
+def interrupt_on_signals():
+    """SIGINT and SIGTERM stop learn the same way (KeyboardInterrupt: workers
+    stopped, OUT.partial left unfinished), even when SIGINT came in ignored,
+    as it does for a background job of a non-interactive shell."""
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="learn", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("bags", nargs="+", help="rosbag2 MCAP bag directories")
+    ap.add_argument("--config", required=True, help="symrl.learn/1 YAML (config/learn_*.yaml)")
+    ap.add_argument("--out", required=True, help="output directory (must not exist)")
+    ap.add_argument("--preset", help="a preset of the config (e.g. small); default: the paper's settings")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
+    ap.add_argument("--seed", type=int, help="overrides the config's seed")
+    args = ap.parse_args(argv)
+    try:
+        cfg = load_config(args.config, args.preset)
+        if args.seed is not None:
+            cfg = replace(cfg, seed=args.seed)
+        with interrupt_on_signals(), make_executor(max(1, args.jobs)) as executor:
+            summary = learn(args.bags, cfg, Path(args.out), executor=executor)
+    except (ConfigError, BagError, NarxError, LearnError, ArtifactError) as err:
+        print(f"learn: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("learn: interrupted; nothing finished was written", file=sys.stderr)
+        return 130
+    print(learn_summary(summary))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

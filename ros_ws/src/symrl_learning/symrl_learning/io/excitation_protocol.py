@@ -1,0 +1,217 @@
+"""Data-collection protocols (section III of the paper) as data, no ROS.
+
+A protocol YAML (format ``symrl.protocol/1``) lists segments; each segment
+expands into episodes, each episode is an optional reset state, a number of
+steps, and an input rule. Segment types:
+
+  random_every_step  steps N; a new random value from ``values`` every step
+  random_held        steps N, hold H; a new random value every H steps
+  free_runs          steps N (or duration_s) per run, constant ``u``, one run
+                     from each of ``initial_states``
+  heuristic          steps N; a named feedback rule on the measured outputs
+
+``values`` defaults to the protocol's ``actions``, which default to the
+plant's action set (symrl_plants.specs); Ts is the plant's too. A plant that is
+not one of symrl_plants' gives ``actions`` (and ``ts``, for ``duration_s``).
+``reset`` per segment: a state,
+``default`` (the plant's default state; the default), or ``none`` (keep going
+without a reset, for hardware that cannot be teleported). All random draws come
+from one generator seeded by ``seed``, drawn when the protocol is expanded, so
+the inputs do not depend on timing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+import yaml
+
+from symrl_plants.heuristics import hopper_heuristic
+from symrl_plants.specs import spec_of
+
+FORMAT = "symrl.protocol/1"
+
+
+class ExcitationProtocolError(ValueError):
+    """A protocol file that cannot be run; the message names file and field."""
+
+
+def _hopper_eq13(names: Sequence[str], history: Sequence[np.ndarray]) -> float:
+    i = list(names).index("y1")
+    y1_k = history[-1][i]
+    y1_km1 = history[-2][i] if len(history) > 1 else y1_k
+    return hopper_heuristic(y1_k, y1_km1)
+
+
+# Feedback heuristics by name: (required output names, rule(names, y_0..y_k) -> u_k).
+HEURISTICS: dict[str, tuple[tuple[str, ...], Callable]] = {
+    "hopper_eq13": (("y1",), _hopper_eq13),
+}
+
+
+@dataclass(frozen=True)
+class PlannedEpisode:
+    """One reset-to-end stretch of a protocol."""
+
+    kind: str  # the segment type
+    reset: tuple[float, ...] | str | None  # a state, "default", or None: no reset
+    steps: int
+    inputs: tuple[float, ...] | None  # pre-drawn u_0..u_{N-1}, or None for a heuristic
+    heuristic: str | None = None
+
+    def input_for(self, k: int, names: Sequence[str], history: Sequence[np.ndarray]) -> float:
+        """u_k, given the outputs y_0..y_k measured in this episode."""
+        if self.inputs is not None:
+            return self.inputs[k]
+        return HEURISTICS[self.heuristic][1](names, history)
+
+
+@dataclass(frozen=True)
+class Protocol:
+    name: str
+    plant: str
+    seed: int
+    actions: tuple[float, ...]
+    episodes: tuple[PlannedEpisode, ...]
+
+    @property
+    def total_steps(self) -> int:
+        return sum(e.steps for e in self.episodes)
+
+    def action_index(self, u: float) -> int:
+        """Index of u in the action set, or -1 when u is not one of them."""
+        for i, a in enumerate(self.actions):
+            if a == u:
+                return i
+        return -1
+
+
+def _need(seg: dict, key: str, where: str):
+    if key not in seg:
+        raise ExcitationProtocolError(f"{where}: missing field {key!r}")
+    return seg[key]
+
+
+def _positive_int(value, where: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ExcitationProtocolError(f"{where}: must be a positive integer, got {value!r}")
+    return value
+
+
+def _positive_float(value, where: str) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ExcitationProtocolError(f"{where}: must be a number, got {value!r}") from None
+    if not (math.isfinite(out) and out > 0):
+        raise ExcitationProtocolError(f"{where}: must be a positive number, got {value!r}")
+    return out
+
+
+def _floats(value, where: str) -> tuple[float, ...]:
+    try:
+        out = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ExcitationProtocolError(f"{where}: must be a list of numbers, got {value!r}") from None
+    if not out or not all(math.isfinite(v) for v in out):
+        raise ExcitationProtocolError(f"{where}: must be a non-empty list of finite numbers, got {value!r}")
+    return out
+
+
+def _parse_reset(seg: dict, where: str):
+    reset = seg.get("reset", "default")
+    if reset in ("default", "none", None):
+        return None if reset in ("none", None) else "default"
+    return _floats(reset, f"{where}.reset")
+
+
+def _steps_of(seg: dict, where: str, ts: float | None) -> int:
+    if "duration_s" in seg:
+        if ts is None:
+            raise ExcitationProtocolError(f"{where}: duration_s needs the plant's Ts (field 'ts')")
+        return _positive_int(int(round(float(seg["duration_s"]) / ts)), f"{where}.duration_s")
+    return _positive_int(_need(seg, "steps", where), f"{where}.steps")
+
+
+def _expand(seg: dict, where: str, rng, actions, ts) -> list[PlannedEpisode]:
+    kind = _need(seg, "type", where)
+    values = _floats(seg.get("values", actions), f"{where}.values")
+    if kind == "random_every_step":
+        n = _steps_of(seg, where, ts)
+        u = tuple(float(v) for v in rng.choice(values, n))
+        return [PlannedEpisode(kind, _parse_reset(seg, where), n, u)]
+    if kind == "random_held":
+        n = _steps_of(seg, where, ts)
+        hold = _positive_int(_need(seg, "hold", where), f"{where}.hold")
+        levels = rng.choice(values, -(-n // hold))
+        u = tuple(float(v) for v in np.repeat(levels, hold)[:n])
+        return [PlannedEpisode(kind, _parse_reset(seg, where), n, u)]
+    if kind == "free_runs":
+        n = _steps_of(seg, where, ts)
+        u0 = float(seg.get("u", 0.0))
+        states = _need(seg, "initial_states", where)
+        if not isinstance(states, list) or not states:
+            raise ExcitationProtocolError(f"{where}.initial_states: must be a non-empty list of states")
+        return [
+            PlannedEpisode(kind, _floats(s, f"{where}.initial_states[{j}]"), n, (u0,) * n)
+            for j, s in enumerate(states)
+        ]
+    if kind == "heuristic":
+        name = _need(seg, "name", where)
+        if name not in HEURISTICS:
+            raise ExcitationProtocolError(f"{where}.name: unknown heuristic {name!r}; known: {sorted(HEURISTICS)}")
+        n = _steps_of(seg, where, ts)
+        return [PlannedEpisode(kind, _parse_reset(seg, where), n, None, name)]
+    raise ExcitationProtocolError(
+        f"{where}.type: unknown segment type {kind!r}; known: random_every_step, "
+        "random_held, free_runs, heuristic"
+    )
+
+
+def parse_protocol(doc: dict, source: str = "<protocol>", seed: int | None = None) -> Protocol:
+    """A Protocol from a loaded YAML document; ``seed`` overrides the file's."""
+    if not isinstance(doc, dict):
+        raise ExcitationProtocolError(f"{source}: expected a mapping at the top level")
+    if doc.get("format") != FORMAT:
+        raise ExcitationProtocolError(f"{source}: field 'format' must be {FORMAT!r}, got {doc.get('format')!r}")
+    name = str(_need(doc, "name", source))
+    plant = str(_need(doc, "plant", source))
+    spec = spec_of(plant)
+    # The project's plants bring their Ts and action set (symrl_plants.specs); a
+    # user's own plant gives them here (ts only where a segment has duration_s).
+    if spec is None:
+        actions = _floats(_need(doc, "actions", source), f"{source}.actions")
+        ts = _positive_float(doc["ts"], f"{source}.ts") if "ts" in doc else None
+    else:
+        actions = _floats(doc.get("actions", spec.actions), f"{source}.actions")
+        ts = spec.ts
+        if "ts" in doc and _positive_float(doc["ts"], f"{source}.ts") != spec.ts:
+            raise ExcitationProtocolError(f"{source}.ts: the {plant} samples at Ts = {spec.ts} s "
+                                          f"(symrl_plants.specs), not {doc['ts']}")
+    seed = int(doc.get("seed", 0) if seed is None else seed)
+    segments = _need(doc, "segments", source)
+    if not isinstance(segments, list) or not segments:
+        raise ExcitationProtocolError(f"{source}.segments: must be a non-empty list")
+    rng = np.random.default_rng(seed)
+    episodes = []
+    for i, seg in enumerate(segments):
+        where = f"{source}.segments[{i}]"
+        if not isinstance(seg, dict):
+            raise ExcitationProtocolError(f"{where}: must be a mapping")
+        episodes += _expand(seg, where, rng, actions, ts)
+    return Protocol(name, plant, seed, actions, tuple(episodes))
+
+
+def load_protocol(path: str | Path, seed: int | None = None) -> Protocol:
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise ExcitationProtocolError(f"{path}: cannot read protocol: {err.strerror}") from None
+    except yaml.YAMLError as err:
+        raise ExcitationProtocolError(f"{path}: not valid YAML: {err}") from None
+    return parse_protocol(doc, str(path), seed)

@@ -1,0 +1,314 @@
+"""The learner's configuration file (format ``symrl.learn/1``). No ROS.
+
+A config names the plant and, for a plant that is not one of symrl_plants'
+(a user's own), its facts: ``ts`` and ``input_limits``; the NARX layout; the
+plant's actuation delay (``input_delay``, samples from a decision to its
+application; default 0); the SNGP settings of the process model and of value
+iteration (with an optional ``value.domain``: the output range whose samples
+value iteration uses); the action set; the reward (data); the selection
+starts; and the physical check (plants with a simulation model only).
+``presets`` hold named overrides (e.g. ``small``) merged over the top level.
+
+Every field is checked here, before any work starts: a missing or malformed
+field, or one this format does not have (a typo), is a ConfigError naming the
+file and the field. Every preset is checked too, whether it is used or not.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from symrl_learning.core.narx import LayoutError, NarxLayout
+from symrl_learning.core.reward import QuadraticTracking, RewardError, parse_reward
+from symrl_learning.sngp import resolve_function_set
+from symrl_plants.specs import SPECS, spec_of
+
+FORMAT = "symrl.learn/1"
+_MISSING = object()
+
+
+class ConfigError(ValueError):
+    pass
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    functions: tuple[str, ...]
+    population_size: int
+    max_depth: int
+    n_features: int
+    n_runs: int
+    n_epochs: int = 1  # process model: epochs x epoch_length generations
+    epoch_length: int = 1000
+    generations_per_iteration: int = 0  # value iteration only
+    n_iterations: int = 0
+    gamma: float = 0.0
+
+
+@dataclass(frozen=True)
+class LearnConfig:
+    source: str
+    name: str
+    plant: str
+    ts: float  # sampling period of the plant, s
+    input_limits: tuple[float, float]
+    topic: str
+    layout: NarxLayout
+    input_delay: int  # samples from a decision to its application on the plant
+    min_rows: int
+    train_fraction: float
+    split_seed: int
+    subsample: int | None
+    seed: int
+    model: SearchSettings
+    value: SearchSettings
+    actions: tuple[float, ...]
+    reward: QuadraticTracking
+    selection_outputs: tuple[tuple[float, ...], ...]
+    selection_horizon: int
+    check_states: tuple[tuple[float, ...], ...]
+    check_duration_s: float
+    check_tolerance: float
+    value_domain: dict  # output -> (lo, hi): V-iteration rows have every lag of it inside
+    preset: str | None
+
+
+class _Section:
+    """One mapping of the document: typed reads, and a refusal of the keys nobody read."""
+
+    def __init__(self, doc, where: str):
+        if not isinstance(doc, dict):
+            raise ConfigError(f"{where}: must be a mapping, got {doc!r}")
+        self.doc, self.where, self.read = doc, where, set()
+
+    def raw(self, key, default=_MISSING):
+        self.read.add(key)
+        if key in self.doc:
+            return self.doc[key]
+        if default is _MISSING:
+            raise ConfigError(f"{self.where}: missing field {key!r}")
+        return default
+
+    def section(self, key, default=_MISSING) -> "_Section":
+        value = self.raw(key, default)
+        return _Section({} if value is None else value, f"{self.where}.{key}")
+
+    def int(self, key, minimum=1, default=_MISSING) -> int:
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise ConfigError(f"{self.where}.{key}: must be an integer >= {minimum}, got {value!r}")
+        return value
+
+    def float(self, key, lo=-math.inf, hi=math.inf, default=_MISSING, open_lo=False) -> float:
+        value = self.raw(key, default)
+        if isinstance(value, bool):
+            raise ConfigError(f"{self.where}.{key}: must be a number, got {value!r}")
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{self.where}.{key}: must be a number, got {value!r}") from None
+        low_ok = value > lo if open_lo else value >= lo
+        if not (math.isfinite(value) and low_ok and value <= hi):
+            bracket = "(" if open_lo else "["
+            raise ConfigError(f"{self.where}.{key}: must be a finite number in {bracket}{lo}, {hi}], got {value!r}")
+        return value
+
+    def vectors(self, key, length, default=_MISSING) -> tuple[tuple[float, ...], ...]:
+        value = self.raw(key, default)
+        where = f"{self.where}.{key}"
+        try:
+            out = tuple(tuple(float(v) for v in row) for row in value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{where}: must be a list of number lists, got {value!r}") from None
+        for i, row in enumerate(out):
+            if len(row) != length or not all(math.isfinite(v) for v in row):
+                raise ConfigError(f"{where}[{i}]: must be {length} finite numbers, got {list(row)}")
+        return out
+
+    def done(self) -> None:
+        unknown = sorted(set(self.doc) - self.read, key=str)
+        if unknown:
+            raise ConfigError(f"{self.where}: unknown field {unknown[0]!r} (this section has "
+                              f"{sorted(self.read)})")
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else copy.deepcopy(v)
+    return out
+
+
+def _search(sec: _Section, value_iteration: bool) -> SearchSettings:
+    funcs = sec.raw("functions")
+    if not isinstance(funcs, list) or not funcs or not all(isinstance(f, str) for f in funcs):
+        raise ConfigError(f"{sec.where}.functions: must be a list of function names, got {funcs!r}")
+    try:
+        resolve_function_set(funcs)
+    except ValueError as err:
+        raise ConfigError(f"{sec.where}.functions: {err}") from None
+    common = dict(functions=tuple(funcs), population_size=sec.int("population_size", 10),
+                  max_depth=sec.int("max_depth", 1), n_features=sec.int("n_features", 1), n_runs=sec.int("n_runs", 1))
+    if value_iteration:
+        return SearchSettings(**common, generations_per_iteration=sec.int("generations_per_iteration", 1),
+                              n_iterations=sec.int("n_iterations", 1), gamma=sec.float("gamma", 0.0, 1.0))
+    return SearchSettings(**common, n_epochs=sec.int("n_epochs", 1), epoch_length=sec.int("epoch_length", 1))
+
+
+def _domain(sec: _Section, layout: NarxLayout) -> dict:
+    out = {}
+    for name in list(sec.doc):
+        if name not in layout.outputs:
+            raise ConfigError(f"{sec.where}: {name!r} is not an output {list(layout.outputs)}")
+        bounds = sec.raw(name)
+        try:
+            lo, hi = (float(b) for b in bounds)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{sec.where}.{name}: must be [low, high], got {bounds!r}") from None
+        if not lo < hi:
+            raise ConfigError(f"{sec.where}.{name}: low must be below high, got [{lo}, {hi}]")
+        out[name] = (lo, hi)
+    return out
+
+
+def value_rows(cfg: LearnConfig, xi: np.ndarray) -> np.ndarray:
+    """Which regressors enter value iteration: all lags of each bounded output inside its domain."""
+    keep = np.ones(len(xi), dtype=bool)
+    lay = cfg.layout
+    for name, (lo, hi) in cfg.value_domain.items():
+        c = lay.outputs.index(name) * lay.ny
+        lags = xi[:, c : c + lay.ny]
+        keep &= np.all((lags >= lo) & (lags <= hi), axis=1)
+    return keep
+
+
+def _plant_facts(top: _Section, plant: str):
+    """Ts and input limits: the plant spec's for the project's plants, the config's for any other."""
+    spec = spec_of(plant)
+    if spec is None:
+        what = f"plant {plant!r} is not one of symrl_plants' {sorted(SPECS)}, so the config must say"
+        if "ts" not in top.doc:
+            raise ConfigError(f"{top.where}.ts: missing; {what} its sampling period in seconds")
+        if "input_limits" not in top.doc:
+            raise ConfigError(f"{top.where}.input_limits: missing; {what} its input range [low, high]")
+    ts = top.float("ts", 0.0, 3600.0, default=spec.ts if spec else _MISSING, open_lo=True)
+    limits = top.raw("input_limits", default=[spec.u_min, spec.u_max] if spec else _MISSING)
+    try:
+        lo, hi = (float(v) for v in limits)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{top.where}.input_limits: must be [low, high], got {limits!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise ConfigError(f"{top.where}.input_limits: must be finite with low < high, got {limits!r}")
+    if spec is not None and (ts != spec.ts or (lo, hi) != (spec.u_min, spec.u_max)):
+        raise ConfigError(f"{top.where}: the {plant} samples at Ts = {spec.ts} s with inputs in "
+                          f"[{spec.u_min}, {spec.u_max}] (symrl_plants.specs); the config says ts {ts}, "
+                          f"input_limits [{lo}, {hi}]. Leave them out, or name your own plant.")
+    return spec, ts, (lo, hi)
+
+
+def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
+    top = _Section(doc, source)
+    if top.raw("format", None) != FORMAT:
+        raise ConfigError(f"{source}: field 'format' must be {FORMAT!r}, got {doc.get('format')!r}")
+    top.raw("presets", None)  # checked by parse_config
+    plant = str(top.raw("plant"))
+    spec, ts, limits = _plant_facts(top, plant)
+    try:
+        layout = NarxLayout.from_dict(top.raw("layout"))
+    except LayoutError as err:
+        raise ConfigError(f"{source}.{err}") from None
+    try:
+        reward = parse_reward(top.raw("reward"), f"{source}.reward")
+        reward.bind(layout)
+    except RewardError as err:
+        raise ConfigError(str(err)) from None
+    actions = top.raw("actions")
+    try:
+        actions = tuple(float(a) for a in actions)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{source}.actions: must be a list of numbers, got {actions!r}") from None
+    if len(actions) < 2 or len(set(actions)) != len(actions) or list(actions) != sorted(actions):
+        raise ConfigError(f"{source}.actions: need at least 2 distinct actions in increasing order")
+    outside = [a for a in actions if not limits[0] <= a <= limits[1]]
+    if outside:
+        raise ConfigError(f"{source}.actions: {outside} lie outside the input limits [{limits[0]}, {limits[1]}]")
+    split = top.section("split", {})
+    sel = top.section("selection")
+    model = top.section("model")
+    value = top.section("value")
+    domain = _domain(value.section("domain", {}), layout)
+    check = top.section("physical_check", {})
+    if check.doc and (spec is None or spec.model is None):
+        raise ConfigError(f"{source}.physical_check: the plant {plant!r} has no simulation model in "
+                          "symrl_plants, so there is nothing to check on; remove the section")
+    n_states = len(spec.simulator().state_names) if check.doc else 0
+    subsample = top.raw("subsample", None)
+    cfg = LearnConfig(
+        source=source,
+        name=str(top.raw("name")),
+        plant=plant,
+        ts=ts,
+        input_limits=limits,
+        topic=str(top.raw("topic", "/measurement")),
+        layout=layout,
+        input_delay=top.int("input_delay", 0, default=0),
+        min_rows=top.int("min_rows", 1, default=100),
+        train_fraction=split.float("train_fraction", 0.05, 0.95, default=2 / 3),
+        split_seed=split.int("seed", 0, default=0),
+        subsample=None if subsample is None else top.int("subsample", 10),
+        seed=top.int("seed", 0, default=0),
+        model=_search(model, False),
+        value=_search(value, True),
+        actions=actions,
+        reward=reward,
+        selection_outputs=sel.vectors("initial_outputs", len(layout.outputs)),
+        selection_horizon=sel.int("horizon", 1),
+        check_states=check.vectors("initial_states", n_states, default=()) if check.doc else (),
+        check_duration_s=check.float("duration_s", 0.0, 3600.0, default=5.0, open_lo=True),
+        check_tolerance=check.float("tolerance", 0.0, math.inf, default=0.1, open_lo=True),
+        value_domain=domain,
+        preset=preset,
+    )
+    if not cfg.selection_outputs:
+        raise ConfigError(f"{source}.selection.initial_outputs: needs at least one start")
+    for sec in (top, split, sel, model, value, check):
+        sec.done()
+    return cfg
+
+
+def parse_config(doc, source: str, preset: str | None = None) -> LearnConfig:
+    """A LearnConfig from a loaded YAML document, with ``preset`` merged; every preset is checked."""
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{source}: expected a mapping at the top level")
+    presets = doc.get("presets") or {}
+    if not isinstance(presets, dict):
+        raise ConfigError(f"{source}.presets: must map preset names to overrides, got {presets!r}")
+    if preset is not None and preset not in presets:
+        raise ConfigError(f"{source}: no preset {preset!r}; it has {sorted(presets)}")
+    for name, over in presets.items():
+        if not isinstance(over, dict):
+            raise ConfigError(f"{source}.presets.{name}: must be a mapping of overrides, got {over!r}")
+    # The top level first (its errors name no preset), then the one asked for, then the others.
+    base = _parse(doc, source, None)
+    cfg = base if preset is None else _parse(_merge(doc, presets[preset]), f"{source} (preset {preset})", preset)
+    for name, over in presets.items():
+        if name != preset:
+            _parse(_merge(doc, over), f"{source} (preset {name})", name)
+    return cfg
+
+
+def load_config(path: str | Path, preset: str | None = None) -> LearnConfig:
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read config: {err.strerror}") from None
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{path}: not valid YAML: {err}") from None
+    return parse_config(doc, str(path), preset)

@@ -1,0 +1,2 @@
+"""Batch work on files, no ROS: the learning pipeline (``learn``, ``value_search``),
+the pure closed-loop evaluation (``evaluation``) and provenance."""

@@ -1,0 +1,230 @@
+"""The learning pipeline: bags in, model.json and policy.json out (sections II-III of the paper). No ROS.
+
+1. reads the Measurement topic of each bag and builds the NARX data set, split
+   at resets and step gaps;
+2. fits one SNGP process model per output, n_r runs, best on validation;
+3. runs symbolic value iteration n_r times and scores every V-function on the
+   symbolic model from the selection starts (value_search.py);
+4. selects the best V-function and writes the policy;
+5. checks the selected policy on the physical model when the plant has one,
+   and writes a report (summary.json, summary.md, plots).
+
+Everything is written into OUT.partial and renamed to OUT at the end, so an
+interrupted learn leaves nothing that looks finished; re-running starts over.
+The runs go through an executor (parallel/executor.py); the same seed and data
+give the same artifacts whatever the executor and its number of workers.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from symrl_learning.core.model import SymbolicModel, free_run
+from symrl_learning.core.narx import NarxData, build_dataset, split_episodes
+from symrl_learning.core.policy import Greedy
+from symrl_learning.core.rollout import ModelPlant, rollout
+from symrl_learning.io.bags import read_custom_data, read_measurements
+from symrl_learning.io.jsonfile import write_json_atomic, write_text_atomic
+from symrl_learning.io.learn_config import LearnConfig, value_rows
+from symrl_learning.io.model_file import save_model
+from symrl_learning.io.policy_file import LoadedPolicy, policy_from_dict, policy_to_dict, save_policy
+from symrl_learning.parallel import make_executor
+from symrl_learning.pipeline.evaluation import evaluate_starts
+from symrl_learning.pipeline.provenance import code_version
+from symrl_learning.pipeline.value_search import run_value_iteration, select, sngp_params
+from symrl_learning.report.paper import PAPER
+from symrl_learning.report.plots import plot_reward_histogram, plot_runs
+from symrl_learning.report.progress import fmt_duration, progress_bar
+from symrl_learning.report.summary import learn_summary
+from symrl_learning.sngp import fit_runs
+from symrl_learning.sngp.model import SymbolicExpression
+from symrl_plants.specs import spec_of
+
+
+class LearnError(ValueError):
+    pass
+
+
+def log(msg: str) -> None:
+    print(f"[learn] {msg}", file=sys.stderr, flush=True)
+
+
+def stage_seed(seed: int, stage: int) -> int:
+    return int(np.random.SeedSequence([seed, stage]).generate_state(1, np.uint32)[0])
+
+
+# --- 1. data ------------------------------------------------------------
+def load_data(bags, cfg: LearnConfig) -> tuple[NarxData, list[dict]]:
+    episodes, info = [], []
+    for bag in bags:
+        meas = read_measurements(bag, cfg.topic)
+        custom = read_custom_data(bag)
+        if tuple(meas.names) != cfg.layout.outputs:
+            raise LearnError(
+                f"{bag} {cfg.topic}: outputs {list(meas.names)} do not fit the config's layout "
+                f"{list(cfg.layout.outputs)} ({cfg.source})"
+            )
+        if custom.get("plant") and custom["plant"] != cfg.plant:
+            raise LearnError(f"{bag}: recorded from plant {custom['plant']!r}, the config is for {cfg.plant!r}")
+        eps = split_episodes(meas.step, meas.y, meas.u_applied, f"{bag} {cfg.topic}")
+        episodes += eps
+        info.append({"bag": str(bag), "samples": len(meas), "episodes": len(eps), "custom_data": custom})
+    data = build_dataset(episodes, cfg.layout, cfg.min_rows)
+    if cfg.subsample is not None and cfg.subsample < len(data):
+        rng = np.random.default_rng(stage_seed(cfg.seed, 0))
+        data = data.subset(np.sort(rng.choice(len(data), cfg.subsample, replace=False)))
+    return data, info
+
+
+# --- 2. process model ----------------------------------------------------
+def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor) -> SymbolicModel:
+    layout = cfg.layout
+    s = cfg.model
+    params = sngp_params(s, layout.columns, False)
+    models, metrics = {}, {}
+    for i, name in enumerate(layout.outputs):
+        with progress_bar(f"model {name}", s.n_runs) as bar:
+            def progress(p, bar=bar):
+                bar.set_postfix_str(f"best val RMSE {p['best_val_rmse']:.3g}", refresh=False)
+                bar.update(1)
+
+            runs = fit_runs(train.X, train.Y[:, i], val.X, val.Y[:, i], n_runs=s.n_runs,
+                            seed=stage_seed(cfg.seed, 1 + i), executor=executor, progress=progress, **params)
+        best = runs.best
+        models[name] = best.model_
+        metrics[name] = {"val_rmse": runs.best_val_rmse, "train_rmse": float(best.train_rmse_),
+                         "run_rmses": list(runs.run_rmses)}
+        log(f"model {name}: best val RMSE {runs.best_val_rmse:.3e}, median {runs.median_val_rmse:.3e}: "
+            f"{best.expression_[:160]}")
+    return SymbolicModel(layout, models, metrics)
+
+
+# --- 5. physical check and report ------------------------------------------
+def physical_check(cfg: LearnConfig, loaded: LoadedPolicy, report_dir: Path):
+    spec = spec_of(cfg.plant)
+    if spec is None or spec.model is None or not cfg.check_states:
+        return None
+    plant = spec.simulator()
+    results, run = evaluate_starts(plant, loaded.policy, cfg.check_states, cfg.check_duration_s,
+                                   cfg.check_tolerance, plant_delay=cfg.input_delay)
+    plot_runs(report_dir / "physical_check.png",
+              [(f"x0={np.round(cfg.check_states[i][0], 2)}", run.t, run.y[i], run.u[i])
+               for i in range(min(4, len(run)))],
+              list(cfg.layout.outputs), cfg.reward.reference, title=f"{cfg.plant}: selected policy on the physical model")
+    return [r.to_dict() for r in results]
+
+
+def write_report(out: Path, cfg: LearnConfig, summary: dict, rewards: np.ndarray, model, loaded) -> None:
+    rep = out / "report"
+    rep.mkdir(exist_ok=True)
+    plot_reward_histogram(rep / "rewards.png", rewards, summary["selection"]["cumulative_reward"], cfg.name)
+    # The selected policy on the symbolic model.
+    lay = cfg.layout
+    run = rollout(ModelPlant(lay, model, loaded.ts), Greedy(loaded.policy), cfg.selection_outputs,
+                  cfg.selection_horizon, plant_delay=cfg.input_delay, at_rest=True, keep_state=False)
+    plot_runs(rep / "policy_symbolic.png", [(f"start {i}", run.t, run.y[i], run.u[i]) for i in range(min(len(run), 6))],
+              list(lay.outputs), cfg.reward.reference, title=f"{cfg.name}: selected policy on the symbolic model")
+    # The symbolic model against the physical one on a free run under u = 0 (Figs. 3 and 6).
+    spec = spec_of(cfg.plant)
+    if spec is not None and spec.model is not None and spec.free_run_start is not None:
+        plant = spec.simulator()
+        n = int(round(3.0 / plant.ts))
+        t = np.arange(n + 1) * plant.ts
+        phys = plant.simulate(spec.free_run_start, np.zeros(n))
+        y_phys = phys[:, list(plant.output_index)]
+        y_sym = free_run(model, y_phys, np.zeros(n))
+        plot_runs(rep / "model_free_run.png", [("physical", t, y_phys, np.zeros(n)), ("symbolic", t, y_sym, np.zeros(n))],
+                  list(lay.outputs), None, title=f"{cfg.plant}: free run under u = 0, physical vs symbolic model")
+        summary["model_free_run_rmse"] = {
+            o: float(np.sqrt(np.nanmean((y_sym[:, i] - y_phys[:, i]) ** 2))) for i, o in enumerate(lay.outputs)}
+    write_json_atomic(rep / "summary.json", summary)
+    write_text_atomic(rep / "summary.md", learn_summary(summary))
+
+
+# --- the pipeline ------------------------------------------------------------
+def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None) -> dict:
+    """Learn from ``bags`` into ``out``; the runs on ``executor`` (default: ``jobs`` local workers)."""
+    if executor is None:
+        with make_executor(jobs) as executor:
+            return learn(bags, cfg, out, executor=executor)
+    t_start = time.monotonic()
+    out = Path(out)
+    if out.exists():
+        raise LearnError(f"{out} exists; choose another --out or remove it")
+    partial = out.with_name(out.name + ".partial")
+    if partial.exists():
+        shutil.rmtree(partial)  # a previous interrupted run: start over
+    partial.mkdir(parents=True)
+
+    data, data_info = load_data(bags, cfg)
+    train, val = data.split(cfg.train_fraction, cfg.split_seed)
+    log(f"{len(data)} NARX rows from {len(bags)} bag(s): {len(train)} train, {len(val)} validation")
+
+    model = fit_process_model(cfg, train, val, executor)
+    provenance = {"bags": data_info, "config": cfg.source, "preset": cfg.preset, "seed": cfg.seed,
+                  "code_version": code_version()}
+    model.provenance = provenance
+    save_model(partial / "model.json", model)
+
+    keep = value_rows(cfg, train.xi)
+    if keep.sum() < cfg.min_rows:
+        raise LearnError(f"{int(keep.sum())} training rows lie in value.domain {cfg.value_domain}; "
+                         f"at least {cfg.min_rows} needed ({cfg.source})")
+    log(f"value iteration on {int(keep.sum())} of {len(keep)} training rows"
+        + (f" (value.domain {cfg.value_domain})" if cfg.value_domain else ""))
+    seeds = [stage_seed(cfg.seed, 100 + r) for r in range(cfg.value.n_runs)]
+    table, best = select(run_value_iteration(cfg, model, train.xi[keep], executor, seeds))
+    r_best, j_best, score_best, v_best = table[best]
+    if not math.isfinite(score_best):
+        raise LearnError("every V-function diverged on the symbolic model; no policy to select")
+    if v_best.get("kind") == "zero":
+        raise LearnError("the best V-function is V_0 = 0; value iteration found nothing better")
+    rewards = np.array([t[2] for t in table])
+    horizon = cfg.selection_horizon
+    selection = {
+        "cumulative_reward": score_best,
+        "median_reward": float(np.median(rewards)),
+        "run": r_best,
+        "iteration": j_best,
+        "n_value_functions": len(table),
+        "horizon_steps": horizon,
+        "definition": (f"Cumulative reward: the undiscounted sum of rho over {horizon} steps of the greedy "
+                       f"policy on the symbolic model, from each of {len(cfg.selection_outputs)} starts at "
+                       "rest, averaged over the starts."),
+    }
+    doc = policy_to_dict(cfg.plant, cfg.ts, model, SymbolicExpression.from_dict(v_best), cfg.actions, cfg.value.gamma,
+                         cfg.reward, selection, provenance, cfg.input_delay, cfg.input_limits)
+    save_policy(partial / "policy.json", doc)
+    loaded = policy_from_dict(doc, str(partial / "policy.json"))
+    # Every V-function, one JSON line each (run, iteration, reward, expression).
+    lines = [json.dumps({"run": r, "iteration": j, "cumulative_reward": score if math.isfinite(score) else None,
+                         "value": vdict}) + "\n" for r, j, score, vdict in table]
+    write_text_atomic(partial / "value_functions.jsonl", "".join(lines))
+    log(f"selected V: run {r_best}, iteration {j_best}, cumulative reward {score_best:.4g} "
+        f"(median {selection['median_reward']:.4g} over {len(table)} V-functions)")
+
+    summary = {
+        "name": cfg.name, "plant": cfg.plant, "preset": cfg.preset, "jobs": executor.n_workers,
+        "data": {"rows": len(data), "train": len(train), "validation": len(val), "bags": data_info},
+        "model": {o: {"best_val_rmse": m["val_rmse"], "median_val_rmse": float(np.median(m["run_rmses"])),
+                      "runs": len(m["run_rmses"]), "run_rmses": m["run_rmses"],
+                      "expression": model.models[o].text()} for o, m in model.metrics.items()},
+        "selection": selection,
+        "value_iteration_rows": int(keep.sum()),
+        "paper": PAPER.get(cfg.plant),
+    }
+    (partial / "report").mkdir(exist_ok=True)
+    summary["physical_check"] = physical_check(cfg, loaded, partial / "report")
+    summary["wall_time_s"] = time.monotonic() - t_start
+    write_report(partial, cfg, summary, rewards, model, loaded)
+    os.replace(partial, out)
+    log(f"done in {fmt_duration(summary['wall_time_s'])}: {out}/model.json, {out}/policy.json, {out}/report/")
+    return summary

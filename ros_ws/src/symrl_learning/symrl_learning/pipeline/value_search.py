@@ -1,0 +1,98 @@
+"""Value iteration runs and the selection of one V-function (sections II, III of the paper). No ROS.
+
+n_r independent runs of symbolic value iteration, each seeded by its index, go
+through the executor (parallel/executor.py). Each run scores every V-function
+it makes as soon as it is made: its greedy policy is simulated on the symbolic
+model from the selection starts (at rest) and the cumulative reward, the mean
+over the starts of the undiscounted sum of rho, is its score. Only the score
+and the expression are kept, so a worker's memory does not grow with the
+iterations. The V-function with the highest score is selected (ties: the
+lower run, then the lower iteration).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+
+import numpy as np
+
+from symrl_learning.core.policy import Greedy, GreedyPolicy
+from symrl_learning.core.rollout import ModelPlant, rewards_along, rollout
+from symrl_learning.core.vi import transitions, value_iteration
+from symrl_learning.io.learn_config import LearnConfig, SearchSettings
+from symrl_learning.report.progress import progress_bar
+from symrl_learning.sngp import SNGPRegressor
+from symrl_learning.sngp.model import SymbolicExpression
+
+
+def sngp_params(s: SearchSettings, names, value_iteration: bool) -> dict:
+    """SNGPRegressor parameters of a search section: the process model climbs twice per
+    epoch (the authors' scheme), value iteration once per iteration's generations."""
+    generations = s.generations_per_iteration if value_iteration else s.n_epochs * s.epoch_length
+    return dict(
+        population_size=s.population_size,
+        n_generations=generations,
+        epoch_length=s.generations_per_iteration if value_iteration else s.epoch_length,
+        n_climbs=1 if value_iteration else 2,
+        max_depth=s.max_depth,
+        n_features=s.n_features,
+        function_set=s.functions,
+        variable_names=list(names),
+    )
+
+
+def symbolic_score(policy: GreedyPolicy, initial_outputs, horizon: int) -> float:
+    """Mean over the starts (at rest) of the sum of rho over ``horizon`` steps on the symbolic model.
+
+    A start on which the policy finds no finite action counts -inf, so a diverging V loses.
+    """
+    run = rollout(ModelPlant(policy.layout, policy.model), Greedy(policy), initial_outputs, horizon,
+                  plant_delay=policy.input_delay, at_rest=True, keep_state=False)
+    r = rewards_along(policy.reward, policy.layout, run.y, run.u)
+    r = np.where(np.isfinite(r) & ~run.failed, r, -np.inf)
+    score = float(np.mean(np.sum(r, axis=1)))
+    return score if math.isfinite(score) else -math.inf
+
+
+def _vi_run(job, model, cfg: LearnConfig, xi):
+    """One value-iteration run: (run, [(iteration, score, V as a dict), ...])."""
+    r, seed = job
+    lay = cfg.layout
+    reward = cfg.reward.bind(lay)
+    s = cfg.value
+    tr = transitions(model, lay, xi, cfg.actions, reward)
+    reg = SNGPRegressor(**sngp_params(s, lay.regressors, True), warm_start=True, random_state=seed)
+
+    def fit_next(x, targets, j):
+        reg.fit(x, targets)  # warm: from the last iteration's population
+        # Through its dict, so V is scored exactly as the policy file will hold it.
+        return SymbolicExpression.from_dict(reg.to_dict())
+
+    out = []
+    for j, v, _ in value_iteration(tr, s.gamma, s.n_iterations, fit_next):
+        policy = GreedyPolicy(lay, model, v, np.array(cfg.actions), reward, s.gamma, cfg.input_delay)
+        out.append((j, symbolic_score(policy, cfg.selection_outputs, cfg.selection_horizon), v.to_dict()))
+    return r, out
+
+
+def run_value_iteration(cfg: LearnConfig, model, xi: np.ndarray, executor, seeds) -> dict[int, list]:
+    """Every run's (iteration, score, V dict) list, by run index."""
+    results: dict[int, list] = {}
+    best = -math.inf
+    bar = progress_bar("value iteration runs", len(seeds))
+    runs = executor.map_unordered(_vi_run, list(enumerate(seeds)), dict(model=model, cfg=cfg, xi=xi))
+    with bar, contextlib.closing(runs):
+        for r, out in runs:
+            results[r] = out
+            best = max(best, max(o[1] for o in out))
+            bar.set_postfix_str(f"best reward {best:.4g}", refresh=False)
+            bar.update(1)
+    return results
+
+
+def select(results: dict[int, list]):
+    """The table of every V-function (run, iteration, score, V dict) and the index of the selected one."""
+    table = [(r, j, score, vdict) for r in sorted(results) for (j, score, vdict) in results[r]]
+    best = min(range(len(table)), key=lambda i: (-table[i][2], table[i][0], table[i][1]))
+    return table, best

@@ -1,0 +1,17 @@
+"""The paper's figures, for the reports to print beside ours (Derner et al., section III)."""
+
+from __future__ import annotations
+
+# Model validation RMSE (best, median over 30 runs) and the selected V-function's
+# cumulative reward (best, median over all V-functions), per plant.
+PAPER = {
+    "arm": {"model_rmse": {"alpha": (4.43e-3, 1.02e-2)}, "reward": (-25.0, -729.0)},
+    "hopper": {"model_rmse": {"y1": (2.30e-6, 2.40e-6), "y2": (5.55e-6, 1.11e-4)}, "reward": (-3.79e3, -3.95e3)},
+    "pendulum": {"model_rmse": {"alpha": (3.96e-3, 5.14e-3)}, "reward": (-28.3, -869.0)},
+}
+
+# What the paper claims of the selected policy on the physical model.
+CLAIM = {
+    "arm": "reaches pi/4 (|alpha - pi/4| < 0.1 rad, and stays) within 5 s from all 16 starts",
+    "hopper": "keeps hopping (from the default state and from a ground-contact start)",
+}

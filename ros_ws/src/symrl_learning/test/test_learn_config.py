@@ -1,0 +1,137 @@
+"""The learn config (symrl.learn/1): every field checked before any work, refusals that name the field."""
+
+import copy
+from pathlib import Path
+
+import pytest
+import yaml
+
+from symrl_learning.io.learn_config import ConfigError, load_config, parse_config
+
+CONFIG = Path(__file__).resolve().parents[1] / "config"
+
+
+def arm_doc():
+    return yaml.safe_load((CONFIG / "learn_arm.yaml").read_text())
+
+
+def refused(doc, *, preset=None):
+    with pytest.raises(ConfigError) as err:
+        parse_config(doc, "cfg.yaml", preset)
+    return str(err.value)
+
+
+@pytest.mark.parametrize("name", ["arm", "hopper", "pendulum"])
+def test_the_shipped_configs_and_all_their_presets_parse(name):
+    doc = yaml.safe_load((CONFIG / f"learn_{name}.yaml").read_text())
+    for preset in [None, *doc.get("presets", {})]:
+        cfg = load_config(CONFIG / f"learn_{name}.yaml", preset)
+        assert cfg.plant == name and cfg.preset == preset
+    paper = load_config(CONFIG / f"learn_{name}.yaml")
+    assert paper.model.n_runs == paper.value.n_runs == 30  # Tables I and II
+    assert paper.model.n_epochs * paper.model.epoch_length == 30000 and paper.model.population_size == 500
+
+
+def test_plant_facts_come_from_the_spec():
+    arm = parse_config(arm_doc(), "cfg.yaml")
+    assert (arm.ts, arm.input_limits) == (0.05, (-5.0, 5.0))
+    hopper = load_config(CONFIG / "learn_hopper.yaml")
+    assert (hopper.ts, hopper.input_limits) == (0.002, (-200.0, 200.0))
+
+
+def test_presets_merge_over_the_top_level():
+    cfg = parse_config(arm_doc(), "cfg.yaml", "tiny")
+    assert cfg.model.population_size == 100 and cfg.model.n_epochs == 2 and cfg.selection_horizon == 40
+    assert cfg.model.max_depth == 7  # not in the preset: the top level's
+    assert "no preset 'huge'" in refused(arm_doc(), preset="huge")
+
+
+@pytest.mark.parametrize("where,key", [
+    ((), "modle"),
+    (("model",), "n_run"),
+    (("value",), "gama"),
+    (("selection",), "horizons"),
+    (("split",), "fraction"),
+    (("physical_check",), "duration"),
+])
+def test_unknown_fields_are_refused_with_their_name(where, key):
+    doc = arm_doc()
+    node = doc
+    for part in where:
+        node = node[part]
+    node[key] = 1
+    msg = refused(doc)
+    assert f"unknown field {key!r}" in msg and ".".join(("cfg.yaml",) + where) in msg
+
+
+def test_a_typo_in_an_unused_preset_is_found_too():
+    doc = arm_doc()
+    doc["presets"]["small"]["value"]["n_iteration"] = 5
+    msg = refused(doc)  # no preset asked for: the paper's settings, but every preset is checked
+    assert "preset small" in msg and "unknown field 'n_iteration'" in msg
+
+
+@pytest.mark.parametrize("change,expect", [
+    (lambda d: d["physical_check"].update(duration_s="ten"), "physical_check.duration_s: must be a number, got 'ten'"),
+    (lambda d: d["physical_check"].update(tolerance=-0.1), "physical_check.tolerance: must be a finite number"),
+    (lambda d: d["physical_check"].update(duration_s=float("nan")), "physical_check.duration_s"),
+    (lambda d: d["physical_check"]["initial_states"].__setitem__(2, [1.0]), "physical_check.initial_states[2]: must be 2"),
+    (lambda d: d["physical_check"].update(initial_states="all"), "physical_check.initial_states: must be a list"),
+    (lambda d: d["selection"].update(horizon=0), "selection.horizon: must be an integer >= 1"),
+    (lambda d: d["selection"].update(initial_outputs=[[0.1, 0.2]]), "selection.initial_outputs[0]: must be 1"),
+    (lambda d: d["model"].update(population_size="big"), "model.population_size"),
+    (lambda d: d["model"].update(functions=["mul", "tanh"]), "model.functions: unknown function 'tanh'"),
+    (lambda d: d["value"].update(gamma=1.5), "value.gamma"),
+    (lambda d: d["value"].update(domain={"beta": [0, 1]}), "'beta' is not an output"),
+    (lambda d: d["value"].update(domain={"alpha": [1, 0]}), "value.domain.alpha: low must be below high"),
+    (lambda d: d["split"].update(train_fraction=1.0), "split.train_fraction"),
+    (lambda d: d.update(actions=[-5, 5, 0]), "actions: need at least 2 distinct actions in increasing order"),
+    (lambda d: d.update(actions=[-6, 0, 6]), "actions: [-6.0, 6.0] lie outside the input limits [-5.0, 5.0]"),
+    (lambda d: d.update(input_delay=-1), "input_delay: must be an integer >= 0"),
+    (lambda d: d.update(layout={"outputs": ["alpha"], "ny": 0, "nu": 2}), "layout.ny: must be an integer in 1..1000"),
+    (lambda d: d.update(layout={"outputs": ["alpha"], "ny": 2, "nu": 2, "lag": 1}), "layout.lag: unknown field"),
+    (lambda d: d["reward"].update(output="beta"), "'beta' is not an output"),
+    (lambda d: d["reward"].update(colour=1), "reward: unknown field(s) ['colour']"),
+    (lambda d: d.update(ts=0.01), "the arm samples at Ts = 0.05 s"),
+    (lambda d: d.update(format="symrl.learn/2"), "field 'format' must be 'symrl.learn/1'"),
+    (lambda d: d.pop("selection"), "missing field 'selection'"),
+])
+def test_malformed_fields_are_refused_naming_the_field(change, expect):
+    doc = arm_doc()
+    change(doc)
+    assert expect in refused(doc)
+
+
+def own_plant_doc():
+    doc = arm_doc()
+    doc["plant"] = "my_pendulum"
+    doc.pop("physical_check")
+    return doc
+
+
+def test_a_plant_of_ones_own_needs_its_facts_in_the_config():
+    doc = own_plant_doc()
+    assert "cfg.yaml.ts: missing; plant 'my_pendulum' is not one of symrl_plants'" in refused(copy.deepcopy(doc))
+    doc["ts"] = 0.02
+    assert "cfg.yaml.input_limits: missing" in refused(copy.deepcopy(doc))
+    doc["input_limits"] = [-10, 10]
+    cfg = parse_config(doc, "cfg.yaml")
+    assert (cfg.ts, cfg.input_limits) == (0.02, (-10.0, 10.0))
+    doc["input_limits"] = [10, -10]
+    assert "input_limits: must be finite with low < high" in refused(copy.deepcopy(doc))
+    doc["input_limits"], doc["ts"] = [-10, 10], -1
+    assert "cfg.yaml.ts: must be a finite number in (0.0" in refused(copy.deepcopy(doc))
+
+
+def test_a_physical_check_needs_a_simulation_model():
+    doc = own_plant_doc()
+    doc.update(ts=0.05, input_limits=[-5, 5], physical_check={"initial_states": [[0.0, 0.0]]})
+    assert "physical_check: the plant 'my_pendulum' has no simulation model" in refused(doc)
+
+
+def test_unreadable_files_are_clear_errors(tmp_path):
+    with pytest.raises(ConfigError, match="cannot read config"):
+        load_config(tmp_path / "missing.yaml")
+    (tmp_path / "bad.yaml").write_text("format: [unclosed\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_config(tmp_path / "bad.yaml")
