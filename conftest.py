@@ -118,13 +118,54 @@ def spin_until():
 
 @pytest.fixture
 def installed_exe():
-    """installed_exe(pkg, name): path of a node installed by colcon."""
-    root = os.path.dirname(os.path.abspath(__file__))
+    """installed_exe(pkg, name): path of a node installed by colcon (what ros2 run runs)."""
+    from symrl_common.processes import executable
 
     def _exe(pkg, name):
-        path = os.path.join(root, "ros_ws", "install", pkg, "lib", pkg, name)
-        if not os.access(path, os.X_OK):
-            pytest.fail(f"{path} is not installed; run scripts/setup.sh")
-        return path
+        try:
+            return executable(pkg, name)
+        except FileNotFoundError as err:
+            pytest.fail(str(err))
 
     return _exe
+
+
+@pytest.fixture(scope="session")
+def simulated_bag():
+    """simulated_bag(path, plant, protocol_yaml, seed): a protocol run written as the recorder writes it.
+
+    The plant's simulation model (symrl_plants) plays the protocol in lockstep,
+    without a ROS graph: the bag holds the Measurement messages plant_sim would
+    publish (step since the reset, outputs, u_applied), CDR-serialized by rclpy.
+    """
+    def make(path, plant_name, protocol, seed):
+        from rclpy.serialization import serialize_message
+        from symrl_msgs.msg import Measurement
+
+        from symrl_learning.io.bags import BagWriter, make_qos
+        from symrl_learning.io.excitation_protocol import load_protocol
+        from symrl_plants.specs import make_plant
+
+        plant = make_plant(plant_name)
+        proto = load_protocol(protocol, seed)
+        t_ns = 0
+        with BagWriter(path, {"plant": plant_name, "protocol": proto.name}) as bag:
+            bag.add_topic("/measurement", "symrl_msgs/msg/Measurement", offered_qos=[make_qos(depth=1000)])
+            for ep in proto.episodes:
+                x = plant.default_state if ep.reset in (None, "default") else ep.reset
+                x = plant.check_state(x)
+                history, u_applied = [], 0.0
+                for k in range(ep.steps + 1):
+                    y = plant.output(x)
+                    history.append(y)
+                    msg = Measurement(step=k, names=list(plant.output_names), y=[float(v) for v in y],
+                                      u_applied=u_applied)
+                    bag.write("/measurement", t_ns, serialize_message(msg))
+                    t_ns += int(plant.ts * 1e9)
+                    if k == ep.steps:
+                        break
+                    u_applied = plant.saturate(ep.input_for(k, plant.output_names, history))
+                    x = plant.step(x, u_applied)
+        return path
+
+    return make

@@ -1,7 +1,18 @@
-"""The README's main job end to end (tiny preset), and what its bag and artifacts hold.
+"""The README's main job end to end: the learnt controller must reach pi/4 over ROS.
 
 One run of scripts/demo.sh is shared by the tests of this module: the real
-plant_sim, excitation, recorder and policy nodes as processes.
+plant_sim, excitation, recorder and policy nodes as processes, at the arm's
+``small`` preset with seed STORY_SEED (bag and learner). The bag is recorded in
+lockstep, so it, and hence every artifact, is the same on every run of the
+same code; what is asserted is the outcome: how many of the paper's 16 starts
+the policy node drives to pi/4 within 5 s and keeps there, over ROS.
+
+Why MIN_REACHED is what it is: measured with this preset on this machine, 30
+learner seeds on one recorded bag and 10 seeds on each of two other recordings
+(the figures in the closing note of the "one house" issue); a seed that fails
+gets 0 (the selected V parks the arm off the tolerance), a seed that works
+gets 16 of 16. 14 leaves room for a start or two lost to a change in the
+numerics; a controller that does not work reaches none.
 """
 
 import json
@@ -14,32 +25,49 @@ import numpy as np
 import pytest
 import yaml
 
-from symrl_learning.io.bags import read_custom_data, read_measurements
+from symrl_common.processes import executable
 from symrl_learning.cli.evaluate import evaluate
 from symrl_learning.cli.learn import main as learn_main
-from symrl_learning.io.policy_file import load_policy
+from symrl_learning.io.bags import read_custom_data, read_measurements
 from symrl_learning.io.excitation_protocol import load_protocol
+from symrl_learning.io.policy_file import load_policy
 from symrl_plants.specs import make_plant
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "ros_ws" / "src" / "symrl_learning" / "config"
+STORY_PRESET, STORY_SEED = "small", 0
+MIN_REACHED = 14  # of 16: see the module's docstring
 
 
 @pytest.fixture(scope="module")
 def story(ros_domain_module, tmp_path_factory):
     out = tmp_path_factory.mktemp("story") / "arm"
-    res = subprocess.run([str(ROOT / "scripts" / "demo.sh"), "--preset", "tiny", "--out", str(out)],
-                         capture_output=True, text=True, timeout=900)
+    res = subprocess.run([str(ROOT / "scripts" / "demo.sh"), "--preset", STORY_PRESET, "--seed", str(STORY_SEED),
+                          "--out", str(out)], capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     print(res.stdout[-2500:])
     return out, res.stdout
 
 
+def test_the_learnt_policy_reaches_pi_over_4_over_ros(story):
+    out, _ = story
+    ros = json.loads((out / "evaluate" / "results.json").read_text())
+    assert ros["engine"] == "ros" and len(ros["results"]) == 16
+    reached = [r for r in ros["results"] if r["reached"]]
+    assert len(reached) >= MIN_REACHED, [(r["initial_state"][0], r["settle_time"]) for r in ros["results"]]
+    # Reached means: within 0.1 rad of pi/4 from some time within 5 s to the end of the 10 s run.
+    for r in reached:
+        assert r["settle_time"] <= 5.0 and r["steady_state_error"] < 0.1
+        traj = np.array(ros["trajectories"][ros["results"].index(r)]["y"])[:, 0]
+        assert np.all(np.abs(traj[int(round(r["settle_time"] / 0.05)):] - np.pi / 4) < 0.1)
+    learnt = json.loads((out / "learn" / "report" / "summary.json").read_text())
+    assert sum(r["reached"] for r in learnt["physical_check"]) == len(reached)  # the pure engine agrees
+
+
 def test_demo_prints_the_table_and_where_things_are(story):
     out, stdout = story
     assert "Process model (validation RMSE over runs)" in stdout
-    assert "4.43e-03" in stdout or "0.00443" in stdout  # the paper's figure beside ours
-    assert "Closed loop over ROS" in stdout and "starts ok" in stdout
+    assert "Closed loop over ROS" in stdout
     for path in ("bag/metadata.yaml", "learn/model.json", "learn/policy.json", "learn/report/summary.md",
                  "learn/report/rewards.png", "evaluate/results.json", "evaluate/runs_00.png", "evaluate/bag"):
         assert (out / path).exists(), path
@@ -51,7 +79,7 @@ def test_the_bag_holds_exactly_what_the_dynamics_give(story):
     bag = out / "bag"
     assert read_custom_data(bag) == {"plant": "arm", "protocol": "arm_paper"}
     meas = read_measurements(bag)
-    protocol = load_protocol(CONFIG / "protocol_arm.yaml", seed=0)
+    protocol = load_protocol(CONFIG / "protocol_arm.yaml", seed=STORY_SEED)
     arm = make_plant("arm")
     # The plant's own step 0 (before the first reset) may or may not be recorded.
     starts = [i for i in range(len(meas)) if meas.step[i] == 0]
@@ -70,9 +98,9 @@ def test_ros_lockstep_run_matches_the_pure_engine_exactly(story, tmp_path):
     assert ros["engine"] == "ros" and ros["mode"] == "lockstep"
     _, runs, _, _ = evaluate(out / "learn" / "policy.json", "arm", "pure", duration_s=ros["duration_s"],
                              out=tmp_path / "pure")
-    for run, traj in zip(runs, ros["trajectories"]):
-        np.testing.assert_array_equal(run.y, np.array(traj["y"]))
-        np.testing.assert_array_equal(run.u, np.array(traj["u"]))
+    for i, traj in enumerate(ros["trajectories"]):
+        np.testing.assert_array_equal(runs.y[i], np.array(traj["y"]))
+        np.testing.assert_array_equal(runs.u[i], np.array(traj["u"]))
 
 
 def test_learner_refuses_bad_bags_and_configs(story, tmp_path, capsys):
@@ -105,7 +133,7 @@ def test_learner_refuses_bad_bags_and_configs(story, tmp_path, capsys):
 
 def test_ctrl_c_stops_the_learner_at_once_and_leaves_nothing_finished(story, tmp_path):
     out, _ = story
-    exe = ROOT / "ros_ws" / "install" / "symrl_learning" / "lib" / "symrl_learning" / "learn"
+    exe = executable("symrl_learning", "learn")
     log = tmp_path / "learn.log"
     with open(log, "w") as f:
         proc = subprocess.Popen([str(exe), str(out / "bag"), "--config", str(CONFIG / "learn_arm.yaml"),
@@ -113,7 +141,7 @@ def test_ctrl_c_stops_the_learner_at_once_and_leaves_nothing_finished(story, tmp
                                 stdout=f, stderr=subprocess.STDOUT)
     try:
         deadline = time.monotonic() + 60
-        while "[model alpha]" not in log.read_text() and time.monotonic() < deadline:
+        while "model alpha" not in log.read_text() and time.monotonic() < deadline:
             time.sleep(0.2)
         assert proc.poll() is None, log.read_text()
         time.sleep(1.0)  # the worker processes are busy with runs now

@@ -15,8 +15,8 @@ from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
 
 from symrl_common import control_path
-from symrl_plants.specs import make_plant
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
+from symrl_plants.specs import make_plant
 
 
 def test_spin_serves_the_subscription_under_the_lock_and_the_timers_beside_it(rclpy_context):

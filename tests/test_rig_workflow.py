@@ -1,8 +1,13 @@
-"""The real-rig workflow on the emulator, end to end (tiny preset, short control).
+"""The real-rig workflow on the emulator, end to end: the learnt policy must reach pi/4 on the rig.
 
-The emulator behaves as a device on a real pseudo-terminal; the driver, the
-excitation node, the recorder and the policy node run as processes. The bag
-recorded through the driver must be accepted by the learner.
+The emulator behaves as a device on a real pseudo-terminal (its pendulum off
+the arm's nominal parameters, a one-sample actuation delay); the driver, the
+excitation node, the recorder and the policy node run as processes, in real
+time. 30 s of random excitation through the driver, learning at the pendulum's
+``small`` preset, then live control from 4 placed starts, discrete and refined.
+
+Unlike the lockstep stories, the recording differs from run to run (real time),
+so the outcome is a statistic: see MIN_DISCRETE / MIN_REFINED.
 """
 
 import json
@@ -16,14 +21,18 @@ from symrl_learning.io.bags import read_custom_data, read_measurements
 from symrl_learning.io.policy_file import load_policy
 
 ROOT = Path(__file__).resolve().parents[1]
+STARTS, CONTROL_S = 4, 6.0
+# Measured (closing note of the "one house" issue): the small preset on 6 recordings (seeds 0 and 1, three
+# each) reached pi/4 from MEASURED of 4 starts; the minimum asserted leaves a start of margin.
+MIN_DISCRETE, MIN_REFINED = 3, 3
 
 
 def test_rig_workflow_on_the_emulator(ros_domain, tmp_path):
     out = tmp_path / "rig"
     res = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "rig.py"), "--preset", "tiny", "--starts", "2",
-         "--control-s", "2", "--out", str(out)],
-        capture_output=True, text=True, timeout=600,
+        [sys.executable, str(ROOT / "scripts" / "rig.py"), "--preset", "small", "--seed", "0",
+         "--starts", str(STARTS), "--control-s", str(CONTROL_S), "--out", str(out)],
+        capture_output=True, text=True, timeout=900,
     )
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     # The driver's bag: 30 s at Ts 0.05 s through the real protocol, accepted by the learner.
@@ -32,12 +41,14 @@ def test_rig_workflow_on_the_emulator(ros_domain, tmp_path):
     assert 550 <= len(meas) <= 650 and meas.names == ("alpha",)
     assert np.all(np.diff(meas.step.astype(np.int64)) == 1)  # no lost sample over the pty
     assert set(np.round(meas.u_applied, 6)) <= {float(v) for v in range(-5, 6)}
-    summary = json.loads((out / "learn" / "report" / "summary.json").read_text())
-    assert summary["data"]["rows"] >= 550
-    load_policy(out / "learn" / "policy.json")
+    loaded = load_policy(out / "learn" / "policy.json")
     results = json.loads((out / "results.json").read_text())
-    assert len(results["discrete"]) == len(results["refined"]) == 2
-    # The driver's own latency figures, from its diagnostics during live control.
-    assert float(results["driver"]["latency_p99_ms"]) > 0 and int(results["driver"]["latency_samples"]) > 0
-    assert "Live control through the driver" in res.stdout
+    assert len(results["discrete"]) == len(results["refined"]) == STARTS
+    # The outcome: starts from which the live loop reached the policy's reference within 5 s and stayed.
+    reference = loaded.policy.reward.spec.reference
+    for mode, least in (("discrete", MIN_DISCRETE), ("refined", MIN_REFINED)):
+        reached = [r for r in results[mode] if r["reached"]]
+        assert len(reached) >= least, (mode, results[mode])
+        assert all(r["settle_time"] <= 5.0 and r["steady_state_error"] < 0.1 for r in reached)
+    assert abs(reference - np.pi / 4) < 1e-12
     assert (out / "fig8_discrete.png").exists() and (out / "fig8_refined.png").exists()

@@ -43,9 +43,10 @@ presets:
   demo:                      # the README's default: about 2 minutes on 2 cores; 16/16 starts for 6 of 6 seeds
     model: {n_runs: 8}
     value: {n_runs: 8, n_iterations: 100}
-  small:                     # demos and tests: a couple of minutes on 2 cores
-    model: {population_size: 200, n_epochs: 4, epoch_length: 500, n_runs: 2}
-    value: {population_size: 200, generations_per_iteration: 100, n_runs: 2, n_iterations: 30}
+  small:                     # the CI's arm story: about 15 s of learning on 2 cores (figures: tests/test_arm_story.py)
+    model: {n_epochs: 10, n_runs: 4}
+    value: {population_size: 100, generations_per_iteration: 20, n_runs: 8, n_iterations: 8}
+    selection: {horizon: 400}  # 20 s: a V whose policy settles off pi/4, or slowly, scores worse than in 5 s
   tiny:                      # plumbing only (CI)
     model: {population_size: 100, n_epochs: 2, epoch_length: 100, n_runs: 2}
     value: {population_size: 100, generations_per_iteration: 20, n_runs: 2, n_iterations: 4}

@@ -34,9 +34,9 @@ physical_check:              # keeps hopping for 10 s on the physical model
   initial_states: [[1.2, 0.0, 0.2, 0.0], [1.0, 0.0, 0.0, 0.0]]
   duration_s: 10.0
 presets:
-  small:
-    model: {population_size: 200, n_epochs: 4, epoch_length: 500, n_runs: 2}
-    value: {population_size: 200, generations_per_iteration: 100, n_runs: 2, n_iterations: 30}
+  small:                     # the CI's hopper story: about 2.5 minutes on 2 cores (see tests/test_hopper_story.py)
+    model: {n_runs: 8}
+    value: {n_runs: 8, n_iterations: 30}
   tiny:
     model: {population_size: 100, n_epochs: 2, epoch_length: 100, n_runs: 2}
     value: {population_size: 100, generations_per_iteration: 20, n_runs: 2, n_iterations: 4}

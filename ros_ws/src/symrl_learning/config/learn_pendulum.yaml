@@ -39,9 +39,10 @@ presets:
   demo:                      # the rig workflow's default: a few minutes on 2 cores
     model: {n_runs: 4}
     value: {n_runs: 4, n_iterations: 100}
-  small:                     # demos and tests: a couple of minutes on 2 cores
-    model: {population_size: 200, n_epochs: 4, epoch_length: 500, n_runs: 2}
-    value: {population_size: 200, generations_per_iteration: 100, n_runs: 2, n_iterations: 30}
+  small:                     # the CI's rig workflow: about 15 s of learning on 2 cores (see tests/test_rig_workflow.py)
+    model: {n_epochs: 10, n_runs: 4}
+    value: {population_size: 100, generations_per_iteration: 20, n_runs: 8, n_iterations: 8}
+    selection: {horizon: 400}
   tiny:                      # plumbing only (CI)
     model: {population_size: 100, n_epochs: 2, epoch_length: 100, n_runs: 2}
     value: {population_size: 100, generations_per_iteration: 20, n_runs: 2, n_iterations: 4}

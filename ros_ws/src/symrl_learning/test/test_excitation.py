@@ -10,17 +10,17 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from symrl_msgs.msg import Command, Measurement
 
-from symrl_learning.nodes.excitation import Excitation
 from symrl_learning.io.excitation_protocol import ExcitationProtocolError, load_protocol, parse_protocol
-from symrl_plants.specs import make_plant
+from symrl_learning.nodes.excitation import Excitation
 from symrl_plants.heuristics import hopper_heuristic
 from symrl_plants.plant_sim import PlantSim
+from symrl_plants.specs import make_plant
 
 
 def test_paper_protocols_have_the_papers_sizes(tmp_path):
-    import symrl_learning
-
     from pathlib import Path
+
+    import symrl_learning
 
     config = Path(symrl_learning.__file__).resolve().parents[1] / "config"
     if not config.is_dir():  # installed layout

@@ -5,8 +5,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from symrl_learning.sngp.expression import (Call, Const, ExpressionError, Var, evaluate, fold_constants, parse,
-                                            to_sympy, to_text)
+from symrl_learning.sngp.expression import (
+    Call,
+    Const,
+    ExpressionError,
+    Var,
+    evaluate,
+    fold_constants,
+    parse,
+    to_sympy,
+    to_text,
+)
 from symrl_learning.sngp.functions import FUNCTIONS, LIMIT, resolve_function_set
 
 N_VARS = 3

@@ -30,13 +30,13 @@ import tempfile
 import time
 
 import rclpy
-from ament_index_python.packages import get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray
-from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 from symrl_msgs.msg import Command, Measurement
 
-from .side_channel import SideChannel
+from symrl_common.processes import executable
+from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 
+from .side_channel import SideChannel
 
 
 def _pct(values, q):
@@ -55,12 +55,12 @@ def main(argv=None) -> int:
     ap.add_argument("--json", help="also write the figures here")
     args = ap.parse_args(argv)
 
-    lib = os.path.join(get_package_prefix("symrl_pendulum_driver"), "lib", "symrl_pendulum_driver")
     work = tempfile.mkdtemp(prefix="pend-bench-")
     link, sock = os.path.join(work, "rig.tty"), os.path.join(work, "rig.sock")
-    emu = subprocess.Popen([os.path.join(lib, "emulator"), "--link", link, "--side-channel", sock], stdout=subprocess.PIPE, text=True)
+    emu = subprocess.Popen([executable("symrl_pendulum_driver", "emulator"), "--link", link, "--side-channel", sock],
+                           stdout=subprocess.PIPE, text=True)
     json.loads(emu.stdout.readline())
-    driver = subprocess.Popen([os.path.join(lib, "driver"), "--ros-args", "-r", "__ns:=/bench", "-p", f"port:={link}"])
+    driver = subprocess.Popen([executable("symrl_pendulum_driver", "driver"), "--ros-args", "-r", "__ns:=/bench", "-p", f"port:={link}"])
     rclpy.init()
     node = rclpy.create_node("bench_controller", namespace="/bench")
     pub = node.create_publisher(Command, "command", COMMAND_QOS)

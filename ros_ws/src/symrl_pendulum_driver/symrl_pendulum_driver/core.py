@@ -30,13 +30,13 @@ from enum import Enum
 from typing import Callable
 
 import serial
+
 from symrl_plants.specs import PENDULUM
 
 from . import protocol as p
 from .calibration import Calibration
 from .safety import EstopLatch, HostWatchdog, Limits, VelocityTrip, angle_violation, gate_command, limit_violation
 from .timing import DeviceClock, LatencyWindow, RateMeter
-
 
 # The host watchdog sends its 0 V this much before watchdog_periods * Ts have passed, so
 # that after the transfer (~1 ms for a SETPOINT at 115200 baud) and the device's control

@@ -1,11 +1,10 @@
-"""Fixtures of the pendulum driver tests: emulator processes on real ptys, polling,
-ROS domains of our own (60-79).
+"""Fixtures of the pendulum driver tests: emulator processes on real ptys, polling.
+(ROS domains of their own: the repository's conftest.py, ``ros_domain_module``.)
 
 The repository runs pytest with --import-mode=importlib, so test modules cannot
 import helpers from here: everything they use is a fixture.
 """
 
-import fcntl
 import json
 import os
 import pathlib
@@ -104,40 +103,3 @@ def emulator_factory(short_tmp):
 @pytest.fixture
 def emulator(emulator_factory):
     return emulator_factory()
-
-
-DOMAINS = range(60, 80)  # this package's share; other suites use other ranges
-_LOCK_DIR = os.path.join(tempfile.gettempdir(), "symrl-ros-domains")
-
-
-def _claim_domain():
-    """A ROS_DOMAIN_ID in 60-79 that no other process holds (flock'ed file)."""
-    os.makedirs(_LOCK_DIR, exist_ok=True)
-    for domain in DOMAINS:
-        fd = os.open(os.path.join(_LOCK_DIR, f"{domain}.lock"), os.O_CREAT | os.O_RDWR, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
-            continue
-        return domain, fd
-    raise RuntimeError(f"no free ROS domain in {DOMAINS} (locks in {_LOCK_DIR})")
-
-
-@pytest.fixture(scope="module")
-def pendulum_domain():
-    """Our own domain, discovery on localhost, exported for the processes a test starts,
-    so concurrent runs never hear each other. Module-scoped: a module shares one graph."""
-    domain, fd = _claim_domain()
-    saved = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
-    os.environ["ROS_DOMAIN_ID"] = str(domain)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    try:
-        yield domain
-    finally:
-        for key, value in saved.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
-        os.close(fd)

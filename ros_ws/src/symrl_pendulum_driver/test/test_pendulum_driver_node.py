@@ -13,25 +13,23 @@ import time
 
 import pytest
 import rclpy
-from ament_index_python.packages import get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import Transition, TransitionEvent
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 from std_srvs.srv import Trigger
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
+
+from symrl_common.processes import executable
+from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 
 TS = 0.05
 
 
 def driver_exe() -> str:
-    # Where `ros2 run symrl_pendulum_driver driver` would find it.
-    path = os.path.join(get_package_prefix("symrl_pendulum_driver"), "lib", "symrl_pendulum_driver", "driver")
-    assert os.access(path, os.X_OK), f"{path} is not installed; run scripts/setup.sh"
-    return path
+    return executable("symrl_pendulum_driver", "driver")  # what `ros2 run symrl_pendulum_driver driver` runs
 
 
 def _param(value) -> str:
@@ -155,14 +153,14 @@ class Probe:
 
 
 @pytest.fixture
-def make_graph(pendulum_domain, module_tmp, emulator_factory, wait_for):
+def make_graph(ros_domain_module, module_tmp, emulator_factory, wait_for):
     """make_graph(ns, *emulator_args, start_emulator=True, **driver_params) -> (emulator, driver, probe)."""
     made = []
 
     def make(ns, *emulator_args, start_emulator=True, **params):
         emu = emulator_factory(*emulator_args, name=ns.strip("/")) if start_emulator else None
         params.setdefault("port", emu.link if emu else str(module_tmp / f"{ns.strip('/')}.tty"))
-        probe = Probe(pendulum_domain, ns)
+        probe = Probe(ros_domain_module, ns)
         driver = Driver(ns, module_tmp, **params)
         made.append((driver, probe))
         return emu, driver, probe
@@ -388,7 +386,7 @@ def test_without_autostart_it_waits_for_lifecycle_transitions(make_graph, wait_f
     assert probe.lifecycle() == "unconfigured"  # no autostart: it stays down
 
 
-def test_invalid_parameters_are_named_at_start(pendulum_domain, module_tmp):
+def test_invalid_parameters_are_named_at_start(ros_domain_module, module_tmp):
     driver = Driver("/bad", module_tmp, direction=3)
     assert driver.proc.wait(20) == 2
     driver.stop()

@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from symrl_plants.specs import make_plant
 from symrl_pendulum_driver import protocol as p
 from symrl_pendulum_driver.emulator import EmulatedDevice, EmulatorParams
+from symrl_plants.specs import make_plant
 
 TS = 50_000
 LOOP = 5_000

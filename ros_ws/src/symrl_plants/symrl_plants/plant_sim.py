@@ -34,9 +34,9 @@ from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
 
 from symrl_common import control_path, node_main
+from symrl_common.qos import COMMAND_QOS, MEASUREMENT_PUB_QOS
 from symrl_plants.dynamics import Plant
 from symrl_plants.specs import make_plant
-from symrl_common.qos import COMMAND_QOS, MEASUREMENT_PUB_QOS
 
 MODES = ("realtime", "lockstep")
 

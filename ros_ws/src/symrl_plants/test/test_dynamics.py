@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from symrl_plants.dynamics import ARM_SUBSTEPS, HOPPER_SUBSTEPS
-from symrl_plants.specs import make_plant, spec_of
 from symrl_plants.heuristics import hopper_heuristic
+from symrl_plants.specs import make_plant, spec_of
 
 
 def foot_flights(y2, ts):

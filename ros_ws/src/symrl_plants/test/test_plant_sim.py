@@ -13,9 +13,9 @@ from rclpy.parameter import Parameter
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
 
-from symrl_plants.specs import make_plant, spec_of
-from symrl_plants.plant_sim import PlantSim
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
+from symrl_plants.plant_sim import PlantSim
+from symrl_plants.specs import make_plant, spec_of
 
 
 class Controller(Node):

@@ -25,13 +25,13 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from symrl_plants.specs import spec_of
 
 from symrl_learning.io.jsonfile import ArtifactError, write_json_atomic
 from symrl_learning.io.policy_file import check_policy_fits, load_policy
 from symrl_learning.pipeline.evaluation import evaluate_starts, judge
 from symrl_learning.report.plots import plot_runs
 from symrl_learning.report.summary import results_table
+from symrl_plants.specs import spec_of
 
 
 class EvaluateError(ValueError):

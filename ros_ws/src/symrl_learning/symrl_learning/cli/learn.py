@@ -1,6 +1,7 @@
 """learn: bags in, model.json and policy.json out (sections II-III of the paper).
 
-    learn BAG [BAG ...] --config learn_arm.yaml --out DIR [--preset small] [--jobs N] [--seed S]
+    learn BAG [BAG ...] --config learn_arm.yaml --out DIR [--preset small] [--seed S]
+          [--jobs N | --scheduler tcp://HOST:8786 | --scheduler local:N]
 
 Reads the Measurement topic of each bag, fits one SNGP process model per
 output (n_r runs, best on validation), runs symbolic value iteration n_r
@@ -10,8 +11,11 @@ and writes model.json, policy.json, value_functions.jsonl and report/.
 
 Everything is written into DIR.partial and renamed to DIR at the end, so an
 interrupted learn leaves nothing that looks finished; re-running starts over.
-The same seed and data give the same artifacts whatever --jobs is.
-Exit status: 0 done, 2 bad input (config, bag, output), 130 interrupted.
+The runs are computed by local worker processes (--jobs N, the default: all
+cores) or on a Dask cluster (--scheduler): the same seed and data give the
+same artifacts, byte for byte, whatever the engine and the number of workers.
+Exit status: 0 done, 2 bad input (config, bag, output), 3 the Dask scheduler
+could not be reached or was lost (OUT.partial is left unfinished), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from symrl_learning.core.narx import NarxError
 from symrl_learning.io.bags import BagError
 from symrl_learning.io.jsonfile import ArtifactError
 from symrl_learning.io.learn_config import ConfigError, load_config
-from symrl_learning.parallel import make_executor
+from symrl_learning.parallel import ExecutorError, make_executor
 from symrl_learning.pipeline.learn import LearnError, learn
 from symrl_learning.report.summary import learn_summary
 
@@ -60,18 +64,27 @@ def main(argv=None):
     ap.add_argument("--config", required=True, help="symrl.learn/1 YAML (config/learn_*.yaml)")
     ap.add_argument("--out", required=True, help="output directory (must not exist)")
     ap.add_argument("--preset", help="a preset of the config (e.g. small); default: the paper's settings")
-    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
+    engine = ap.add_mutually_exclusive_group()
+    engine.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
+    engine.add_argument("--scheduler", help="Dask: tcp://HOST:PORT of a running scheduler, or local:N to start "
+                                            "a LocalCluster of N worker processes for this run")
     ap.add_argument("--seed", type=int, help="overrides the config's seed")
     args = ap.parse_args(argv)
     try:
         cfg = load_config(args.config, args.preset)
         if args.seed is not None:
             cfg = replace(cfg, seed=args.seed)
-        with interrupt_on_signals(), make_executor(max(1, args.jobs)) as executor:
+        with interrupt_on_signals(), make_executor(max(1, args.jobs), args.scheduler) as executor:
+            link = getattr(executor, "dashboard_link", None)
+            if link:
+                print(f"[learn] Dask dashboard: {link}", file=sys.stderr, flush=True)
             summary = learn(args.bags, cfg, Path(args.out), executor=executor)
     except (ConfigError, BagError, NarxError, LearnError, ArtifactError) as err:
         print(f"learn: error: {err}", file=sys.stderr)
         return 2
+    except ExecutorError as err:
+        print(f"learn: error: {err}; nothing finished was written", file=sys.stderr)
+        return 3
     except KeyboardInterrupt:
         print("learn: interrupted; nothing finished was written", file=sys.stderr)
         return 130

@@ -28,8 +28,8 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
-import yaml
 
+from symrl_learning.io.yamlfile import read_yaml
 from symrl_plants.heuristics import hopper_heuristic
 from symrl_plants.specs import spec_of
 
@@ -207,11 +207,4 @@ def parse_protocol(doc: dict, source: str = "<protocol>", seed: int | None = Non
 
 
 def load_protocol(path: str | Path, seed: int | None = None) -> Protocol:
-    path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise ExcitationProtocolError(f"{path}: cannot read protocol: {err.strerror}") from None
-    except yaml.YAMLError as err:
-        raise ExcitationProtocolError(f"{path}: not valid YAML: {err}") from None
-    return parse_protocol(doc, str(path), seed)
+    return parse_protocol(read_yaml(path, ExcitationProtocolError, "protocol"), str(path), seed)

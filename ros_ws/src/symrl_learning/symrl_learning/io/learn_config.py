@@ -22,10 +22,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from symrl_learning.core.narx import LayoutError, NarxLayout
 from symrl_learning.core.reward import QuadraticTracking, RewardError, parse_reward
+from symrl_learning.io.yamlfile import read_yaml
 from symrl_learning.sngp import resolve_function_set
 from symrl_plants.specs import SPECS, spec_of
 
@@ -304,11 +304,4 @@ def parse_config(doc, source: str, preset: str | None = None) -> LearnConfig:
 
 
 def load_config(path: str | Path, preset: str | None = None) -> LearnConfig:
-    path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read config: {err.strerror}") from None
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not valid YAML: {err}") from None
-    return parse_config(doc, str(path), preset)
+    return parse_config(read_yaml(path, ConfigError, "config"), str(path), preset)

@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from rclpy.node import Node
-from symrl_common.processes import NodeGroup, executable, ros_args
 from symrl_msgs.msg import Measurement
 from symrl_msgs.srv import Reset
 
+from symrl_common.processes import NodeGroup, executable, ros_args
 from symrl_learning.core.rollout import Rollout
 
 

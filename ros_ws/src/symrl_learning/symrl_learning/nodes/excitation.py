@@ -29,7 +29,6 @@ from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
 
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
-
 from symrl_learning.io.excitation_protocol import ExcitationProtocolError, load_protocol
 
 

@@ -32,11 +32,11 @@ from collections import deque
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
-from symrl_common import control_path, node_main
-from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import LoadPolicy
 
+from symrl_common import control_path, node_main
+from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 from symrl_learning.core.policy import decide
 from symrl_learning.core.window import RegressorWindow
 from symrl_learning.io.jsonfile import ArtifactError

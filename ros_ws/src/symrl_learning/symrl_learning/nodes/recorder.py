@@ -32,8 +32,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from symrl_common.node_main import StopFlag
 
+from symrl_common.node_main import StopFlag
 from symrl_learning.io.bags import (
     COMMAND_TYPE,
     MEASUREMENT_TYPE,

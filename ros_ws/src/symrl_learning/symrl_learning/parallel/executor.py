@@ -8,6 +8,11 @@ model). Results carry their own index, so callers order them and the
 artifacts do not depend on the executor or on how many workers it has.
 
 - ``InlineExecutor``: in this process, one job after another (``--jobs 1``);
+- ``DaskExecutor``: the workers of a Dask cluster (``--scheduler tcp://HOST:PORT``
+  to use a running one, ``--scheduler local:N`` to start a LocalCluster of N
+  worker processes for the run). ``shared`` is scattered to every worker once;
+  a job whose worker dies is run again on another (each job is seeded by its
+  index, so the result is the same); a lost scheduler is an ``ExecutorError``.
 - ``LocalExecutor``: worker processes on this machine (``--jobs N``), started
   at the first map and kept until ``close()`` (or the end of a ``with``
   block), so a learn run pays their start (imports, about 2 s) once. The
@@ -21,7 +26,7 @@ artifacts do not depend on the executor or on how many workers it has.
 from __future__ import annotations
 
 import os
-from concurrent.futures import as_completed
+from concurrent.futures import CancelledError, as_completed
 from typing import Callable, Iterable, Iterator
 
 
@@ -86,6 +91,79 @@ class LocalExecutor(InlineExecutor):
             self._pool = None
 
 
-def make_executor(jobs: int | None):
-    """The executor of ``--jobs N``: inline for 1, local worker processes otherwise (-1 or None: all cores)."""
+class ExecutorError(RuntimeError):
+    """The executor itself failed (a lost scheduler), not a job; the message says where."""
+
+
+class DaskExecutor(InlineExecutor):
+    """The workers of a Dask cluster: ``tcp://HOST:PORT`` (a running scheduler) or ``local:N``."""
+
+    RETRIES = 3  # a job is given to another worker this many times when its worker dies
+
+    def __init__(self, scheduler: str, connect_timeout_s: float = 10.0):
+        import logging
+
+        from distributed import Client, LocalCluster
+
+        self.address = scheduler
+        self.cluster = None
+        try:
+            if scheduler.startswith("local:"):
+                n = int(scheduler.split(":", 1)[1])
+                if n < 1:
+                    raise ValueError
+                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                            dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+                self.client = Client(self.cluster, set_as_default=False)
+            else:
+                self.client = Client(scheduler, timeout=f"{connect_timeout_s}s", set_as_default=False)
+        except ValueError:
+            raise ExecutorError(f"--scheduler {scheduler!r}: give tcp://HOST:PORT or local:N (N >= 1)") from None
+        except OSError as err:  # includes timeouts of the connection
+            raise ExecutorError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from None
+        workers = self.client.scheduler_info().get("workers", {})
+        self.n_workers = max(1, sum(w.get("nthreads", 1) for w in workers.values()))
+
+    @property
+    def dashboard_link(self) -> str | None:
+        try:
+            return self.client.dashboard_link
+        except Exception:  # noqa: BLE001 - no dashboard (bokeh missing): there is simply no link
+            return None
+
+    def map_unordered(self, fn: Callable, jobs: Iterable, shared: dict | None = None) -> Iterator:
+        from distributed import as_completed as dask_completed
+
+        jobs = list(jobs)
+        futures = []
+        finished = False
+        try:
+            # Once per worker, not once per job: the training data, the model.
+            shared_refs = {k: self.client.scatter(v, broadcast=True, hash=False) for k, v in (shared or {}).items()}
+            futures = [self.client.submit(_call, fn, job, shared_refs, pure=False, retries=self.RETRIES)
+                       for job in jobs]
+            for future in dask_completed(futures, loop=self.client.loop):
+                yield future.result()
+            finished = True
+        except (OSError, TimeoutError, CancelledError) as err:
+            # A job's own exception propagates as it is; these mean the cluster went away.
+            first_line = str(err).splitlines()[0] if str(err) else type(err).__name__
+            raise ExecutorError(f"lost the Dask scheduler at {self.address}: {first_line}") from None
+        finally:
+            if not finished and futures and self.client.status == "running":
+                self.client.cancel(futures, force=True)  # Ctrl-C, an error, an early close
+
+    def close(self) -> None:
+        try:
+            self.client.close()
+        finally:
+            if self.cluster is not None:
+                self.cluster.close()
+
+
+def make_executor(jobs: int | None = None, scheduler: str | None = None):
+    """The executor of ``--jobs N`` (inline for 1, local worker processes otherwise; -1 or None: all
+    cores), or of ``--scheduler ADDRESS`` (Dask)."""
+    if scheduler:
+        return DaskExecutor(scheduler)
     return InlineExecutor() if jobs == 1 else LocalExecutor(jobs)

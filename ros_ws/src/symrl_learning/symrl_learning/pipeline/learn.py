@@ -85,11 +85,12 @@ def load_data(bags, cfg: LearnConfig) -> tuple[NarxData, list[dict]]:
 
 
 # --- 2. process model ----------------------------------------------------
-def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor) -> SymbolicModel:
+def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor):
+    """The process model, and each output's run times (s)."""
     layout = cfg.layout
     s = cfg.model
     params = sngp_params(s, layout.columns, False)
-    models, metrics = {}, {}
+    models, metrics, seconds = {}, {}, {}
     for i, name in enumerate(layout.outputs):
         with progress_bar(f"model {name}", s.n_runs) as bar:
             def progress(p, bar=bar):
@@ -102,9 +103,10 @@ def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor
         models[name] = best.model_
         metrics[name] = {"val_rmse": runs.best_val_rmse, "train_rmse": float(best.train_rmse_),
                          "run_rmses": list(runs.run_rmses)}
+        seconds[name] = [float(t) for t in runs.seconds]
         log(f"model {name}: best val RMSE {runs.best_val_rmse:.3e}, median {runs.median_val_rmse:.3e}: "
             f"{best.expression_[:160]}")
-    return SymbolicModel(layout, models, metrics)
+    return SymbolicModel(layout, models, metrics), seconds
 
 
 # --- 5. physical check and report ------------------------------------------
@@ -168,7 +170,7 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None) -> di
     train, val = data.split(cfg.train_fraction, cfg.split_seed)
     log(f"{len(data)} NARX rows from {len(bags)} bag(s): {len(train)} train, {len(val)} validation")
 
-    model = fit_process_model(cfg, train, val, executor)
+    model, model_seconds = fit_process_model(cfg, train, val, executor)
     provenance = {"bags": data_info, "config": cfg.source, "preset": cfg.preset, "seed": cfg.seed,
                   "code_version": code_version()}
     model.provenance = provenance
@@ -181,7 +183,8 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None) -> di
     log(f"value iteration on {int(keep.sum())} of {len(keep)} training rows"
         + (f" (value.domain {cfg.value_domain})" if cfg.value_domain else ""))
     seeds = [stage_seed(cfg.seed, 100 + r) for r in range(cfg.value.n_runs)]
-    table, best = select(run_value_iteration(cfg, model, train.xi[keep], executor, seeds))
+    results, vi_figures = run_value_iteration(cfg, model, train.xi[keep], executor, seeds)
+    table, best = select(results)
     r_best, j_best, score_best, v_best = table[best]
     if not math.isfinite(score_best):
         raise LearnError("every V-function diverged on the symbolic model; no policy to select")
@@ -219,6 +222,8 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None) -> di
                       "expression": model.models[o].text()} for o, m in model.metrics.items()},
         "selection": selection,
         "value_iteration_rows": int(keep.sum()),
+        # Where the time and memory go (not in the artifacts: these differ from run to run).
+        "runs": {"model_run_s": model_seconds, "value_iteration_runs": vi_figures},
         "paper": PAPER.get(cfg.plant),
     }
     (partial / "report").mkdir(exist_ok=True)

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
+import time
 
 import numpy as np
 
@@ -55,8 +57,23 @@ def symbolic_score(policy: GreedyPolicy, initial_outputs, horizon: int) -> float
     return score if math.isfinite(score) else -math.inf
 
 
+def _rss_mb() -> float:
+    """This process's resident memory now, MB (Linux; nan elsewhere)."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+    except (OSError, ValueError, IndexError):
+        return float("nan")
+
+
 def _vi_run(job, model, cfg: LearnConfig, xi):
-    """One value-iteration run: (run, [(iteration, score, V as a dict), ...])."""
+    """One value-iteration run: (run, [(iteration, score, V as a dict), ...], its figures).
+
+    The figures: wall seconds, and the worker's resident memory after the first
+    and after the last iteration and its peak in between (MB), which show that
+    memory does not grow with the iterations.
+    """
+    t0 = time.perf_counter()
     r, seed = job
     lay = cfg.layout
     reward = cfg.reward.bind(lay)
@@ -69,26 +86,32 @@ def _vi_run(job, model, cfg: LearnConfig, xi):
         # Through its dict, so V is scored exactly as the policy file will hold it.
         return SymbolicExpression.from_dict(reg.to_dict())
 
-    out = []
+    out, rss = [], []
     for j, v, _ in value_iteration(tr, s.gamma, s.n_iterations, fit_next):
         policy = GreedyPolicy(lay, model, v, np.array(cfg.actions), reward, s.gamma, cfg.input_delay)
         out.append((j, symbolic_score(policy, cfg.selection_outputs, cfg.selection_horizon), v.to_dict()))
-    return r, out
+        if j:
+            rss.append(_rss_mb())
+    figures = {"seconds": time.perf_counter() - t0, "rss_first_mb": rss[0], "rss_last_mb": rss[-1],
+               "rss_peak_mb": max(rss)}
+    return r, out, figures
 
 
-def run_value_iteration(cfg: LearnConfig, model, xi: np.ndarray, executor, seeds) -> dict[int, list]:
-    """Every run's (iteration, score, V dict) list, by run index."""
+def run_value_iteration(cfg: LearnConfig, model, xi: np.ndarray, executor, seeds):
+    """Every run's (iteration, score, V dict) list, by run index, and every run's figures (see _vi_run)."""
     results: dict[int, list] = {}
+    figures: dict[int, dict] = {}
     best = -math.inf
     bar = progress_bar("value iteration runs", len(seeds))
     runs = executor.map_unordered(_vi_run, list(enumerate(seeds)), dict(model=model, cfg=cfg, xi=xi))
     with bar, contextlib.closing(runs):
-        for r, out in runs:
+        for r, out, fig in runs:
             results[r] = out
+            figures[r] = fig
             best = max(best, max(o[1] for o in out))
             bar.set_postfix_str(f"best reward {best:.4g}", refresh=False)
             bar.update(1)
-    return results
+    return results, [figures[r] for r in sorted(figures)]
 
 
 def select(results: dict[int, list]):

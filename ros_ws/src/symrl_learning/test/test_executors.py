@@ -1,0 +1,169 @@
+"""The executor seam: the same bytes from one process, local workers, or a real Dask cluster.
+
+The cluster is the real thing: a scheduler and two workers started as separate
+processes with the ``dask`` command-line tools on localhost, and ``learn`` run
+as a process against it.
+"""
+
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+CONFIG = Path(__file__).resolve().parents[1] / "config"
+ARTIFACTS = ("model.json", "policy.json", "value_functions.jsonl")
+DASK = shutil.which("dask") or str(Path(sys.executable).with_name("dask"))
+
+
+def learn(bag, out, *engine, preset="tiny", log=None):
+    cmd = [sys.executable, "-m", "symrl_learning.cli.learn", str(bag), "--config", str(CONFIG / "learn_arm.yaml"),
+           "--preset", preset, "--out", str(out), *engine]
+    if log is None:
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Cluster:
+    """``dask scheduler`` and ``dask worker`` processes on localhost (no nanny: a killed worker stays dead)."""
+
+    def __init__(self, tmp: Path, n_workers: int = 2):
+        self.address = f"tcp://127.0.0.1:{free_port()}"
+        port = self.address.rsplit(":", 1)[1]
+        self.logs = tmp
+        self.scheduler = self._start("scheduler", [DASK, "scheduler", "--host", "127.0.0.1", "--port", port,
+                                                   "--no-dashboard", "--no-show"])
+        self.workers = [self._start(f"worker{i}", [DASK, "worker", self.address, "--nthreads", "1", "--no-nanny",
+                                                   "--no-dashboard", "--name", f"w{i}"]) for i in range(n_workers)]
+        from distributed import Client
+
+        with Client(self.address, timeout="30s") as client:
+            client.wait_for_workers(n_workers, timeout=60)
+
+    def _start(self, name, cmd):
+        log = open(self.logs / f"{name}.log", "w")
+        return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def stop(self):
+        for proc in [*self.workers, self.scheduler]:
+            if proc.poll() is None:
+                proc.terminate()
+        for proc in [*self.workers, self.scheduler]:
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+@pytest.fixture(scope="module")
+def arm_bag(tmp_path_factory, simulated_bag):
+    return simulated_bag(tmp_path_factory.mktemp("bag") / "arm", "arm", CONFIG / "protocol_arm.yaml", 0)
+
+
+@pytest.fixture(scope="module")
+def embedded(arm_bag, tmp_path_factory):
+    """The reference: the tiny preset in one process."""
+    out = tmp_path_factory.mktemp("embedded") / "out"
+    res = learn(arm_bag, out, "--jobs", "1")
+    assert res.returncode == 0, res.stderr[-3000:]
+    return out
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """A scheduler and two workers shared by the tests that leave them running."""
+    c = Cluster(tmp_path_factory.mktemp("cluster"))
+    yield c
+    c.stop()
+
+
+def same_bytes(a: Path, b: Path):
+    for name in ARTIFACTS:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+def test_local_workers_give_the_bytes_of_one_process(arm_bag, embedded, tmp_path):
+    res = learn(arm_bag, tmp_path / "out", "--jobs", "2")
+    assert res.returncode == 0, res.stderr[-3000:]
+    same_bytes(embedded, tmp_path / "out")
+
+
+def test_a_dask_cluster_gives_the_same_bytes(arm_bag, embedded, cluster, tmp_path):
+    res = learn(arm_bag, tmp_path / "out", "--scheduler", cluster.address)
+    assert res.returncode == 0, res.stderr[-3000:]
+    same_bytes(embedded, tmp_path / "out")
+
+
+def start_and_wait_for_the_model_runs(arm_bag, out, address, log_path, preset="small"):
+    log = open(log_path, "w")
+    proc = learn(arm_bag, out, "--scheduler", address, preset=preset, log=log)
+    deadline = time.monotonic() + 60
+    while "model alpha" not in log_path.read_text() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(1.0)  # both workers are fitting model runs now
+    assert proc.poll() is None, log_path.read_text()  # mid-run
+    return proc
+
+
+def test_faults_a_killed_worker_costs_a_retry_a_lost_scheduler_a_clear_exit(arm_bag, tmp_path):
+    """On a cluster of its own: one worker is killed mid-run, then the scheduler."""
+    cluster = Cluster(tmp_path)
+    try:
+        proc = start_and_wait_for_the_model_runs(arm_bag, tmp_path / "out", cluster.address, tmp_path / "a.log")
+        cluster.workers[0].send_signal(signal.SIGKILL)
+        assert proc.wait(timeout=600) == 0, (tmp_path / "a.log").read_text()[-3000:]
+        assert cluster.workers[0].wait(5) == -signal.SIGKILL and cluster.workers[1].poll() is None
+        assert "Remove worker" in (cluster.logs / "scheduler.log").read_text()  # the scheduler saw it go
+        ref = tmp_path / "ref"
+        res = learn(arm_bag, ref, "--jobs", "1", preset="small")
+        assert res.returncode == 0, res.stderr[-3000:]
+        same_bytes(ref, tmp_path / "out")
+        # Now the scheduler goes: learn ends with its own exit code and leaves nothing that looks finished.
+        proc = start_and_wait_for_the_model_runs(arm_bag, tmp_path / "out2", cluster.address, tmp_path / "b.log")
+        cluster.scheduler.send_signal(signal.SIGKILL)
+        rc = proc.wait(timeout=120)
+        text = (tmp_path / "b.log").read_text()
+        assert rc == 3, text[-3000:]
+        assert "lost the Dask scheduler" in text and cluster.address in text
+        assert not (tmp_path / "out2").exists() and (tmp_path / "out2.partial").exists()
+    finally:
+        cluster.stop()
+
+
+def test_an_unreachable_scheduler_is_refused_at_once(arm_bag, tmp_path):
+    t0 = time.monotonic()
+    res = learn(arm_bag, tmp_path / "out", "--scheduler", f"tcp://127.0.0.1:{free_port()}")
+    assert res.returncode == 3 and "cannot reach the Dask scheduler" in res.stderr
+    assert time.monotonic() - t0 < 60
+    assert not (tmp_path / "out").exists()
+
+
+def test_ctrl_c_cancels_the_runs_on_the_cluster(arm_bag, cluster, tmp_path):
+    from distributed import Client
+
+    log_path = tmp_path / "learn.log"
+    proc = start_and_wait_for_the_model_runs(arm_bag, tmp_path / "out", cluster.address, log_path, preset="demo")
+    try:
+        proc.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        rc = proc.wait(timeout=60)
+        stopped_in = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert rc == 130 and stopped_in < 10, (rc, stopped_in, log_path.read_text()[-2000:])
+    with Client(cluster.address, timeout="10s") as client:
+        deadline = time.monotonic() + 10
+        while client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) == 0

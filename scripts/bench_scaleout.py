@@ -1,0 +1,160 @@
+#!/usr/bin/env python3
+"""Scale-out of learning (issue: Dask): the same artifacts from one core or a cluster, and what it costs.
+
+  source scripts/env.sh
+  python scripts/bench_scaleout.py --out /tmp/scaleout            # records three arm bags first
+  python scripts/bench_scaleout.py --out DIR --bag B0 --bag B1 --bag B2 [--preset demo] [--skip-paper]
+
+1. the arm at the ``demo`` preset on one bag with the embedded engine at 1 and
+   2 jobs and with Dask (a LocalCluster started by learn, ``--scheduler
+   local:N``) at 1 and 2 workers: wall time, Dask's overhead at the same
+   worker count (target <= 5 %), the speed-up of 2 workers over 1 (target
+   >= 1.8x), and whether the four runs wrote the same bytes;
+2. memory: every process of a run sampled every 0.2 s (peak RSS per worker
+   process), and each value-iteration run's own RSS after its first and its
+   last iteration (flat in the iterations: target peak <= 300 MB at the paper
+   preset, measured in step 3);
+3. growth with the data: the same preset on the three bags together (3x the
+   rows) against one bag, time and memory (target: at most linear);
+4. a projection, by calculation, of the paper preset on 30 workers from the
+   measured times of paper-preset tasks (2 model runs and 2 value-iteration
+   runs of the paper's size): one wave of 30 model runs, one wave of 30
+   value-iteration runs, plus the serial rest measured at one job.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+from ament_index_python.packages import get_package_share_directory
+
+from symrl_common.processes import executable
+
+ARTIFACTS = ("model.json", "policy.json", "value_functions.jsonl")
+
+
+def sample_tree(proc, period_s=0.2) -> dict[int, float]:
+    """Peak RSS (MB) of each process under ``proc`` (itself included) until it exits."""
+    import psutil
+
+    peaks: dict[int, float] = {}
+    root = psutil.Process(proc.pid)
+    while proc.poll() is None:
+        try:
+            procs = [root] + root.children(recursive=True)
+        except psutil.NoSuchProcess:
+            break
+        for p in procs:
+            try:
+                peaks[p.pid] = max(peaks.get(p.pid, 0.0), p.memory_info().rss / 1e6)
+            except psutil.NoSuchProcess:
+                pass
+        time.sleep(period_s)
+    return peaks
+
+
+def run_learn(bags, cfg, preset, out, engine) -> dict:
+    cmd = [executable("symrl_learning", "learn"), *map(str, bags), "--config", str(cfg), "--preset", preset,
+           "--out", str(out), *engine]
+    t0 = time.monotonic()
+    with open(f"{out}.log", "w") as log:
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+        peaks = sample_tree(proc)
+    wall = time.monotonic() - t0
+    if proc.returncode != 0:
+        sys.exit(f"bench_scaleout: {' '.join(cmd)} failed; see {out}.log")
+    summary = json.loads((Path(out) / "report" / "summary.json").read_text())
+    learn_pid = proc.pid
+    workers = {pid: mb for pid, mb in peaks.items() if pid != learn_pid}
+    return {"wall_s": wall, "learn_s": summary["wall_time_s"], "peaks": peaks, "learn_peak_mb": peaks.get(learn_pid),
+            "worker_peak_mb": max(workers.values()) if workers else None, "summary": summary, "out": str(out)}
+
+
+def same_bytes(a, b) -> bool:
+    return all((Path(a) / n).read_bytes() == (Path(b) / n).read_bytes() for n in ARTIFACTS)
+
+
+def vi_memory(summary) -> str:
+    figs = summary["runs"]["value_iteration_runs"]
+    first = max(f["rss_first_mb"] for f in figs)
+    last = max(f["rss_last_mb"] for f in figs)
+    peak = max(f["rss_peak_mb"] for f in figs)
+    return f"VI worker RSS after iteration 1 {first:.0f} MB, after the last {last:.0f} MB, peak {peak:.0f} MB"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--bag", action="append", default=[], help="arm bags (three; default: record them)")
+    ap.add_argument("--preset", default="demo")
+    ap.add_argument("--skip-paper", action="store_true", help="leave out step 4 (about 3 minutes)")
+    args = ap.parse_args()
+    out = Path(args.out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    share = Path(get_package_share_directory("symrl_learning")) / "config"
+    cfg = share / "learn_arm.yaml"
+    bags = [Path(b) for b in args.bag]
+    if not bags:
+        from symrl_learning.cli.collect import collect
+
+        bags = [collect(out / f"rec{s}", "arm", share / "protocol_arm.yaml", "arm_paper", s) for s in range(3)]
+    print(f"bags: {[str(b) for b in bags]}; preset {args.preset}; {os.cpu_count()} cores", flush=True)
+
+    runs = {}
+    for name, engine in (("embedded 1", ["--jobs", "1"]), ("embedded 2", ["--jobs", "2"]),
+                         ("dask 1", ["--scheduler", "local:1"]), ("dask 2", ["--scheduler", "local:2"])):
+        runs[name] = run_learn(bags[:1], cfg, args.preset, out / name.replace(" ", "_"), engine)
+        r = runs[name]
+        print(f"{name:11s}: {r['wall_s']:6.1f} s wall (learn {r['learn_s']:.1f} s); peak RSS learn "
+              f"{r['learn_peak_mb']:.0f} MB, worst worker process {r['worker_peak_mb'] or 0:.0f} MB; "
+              f"{vi_memory(r['summary'])}", flush=True)
+    ref = runs["embedded 1"]["out"]
+    print(f"same bytes ({', '.join(ARTIFACTS)}) in all four runs: "
+          f"{all(same_bytes(ref, r['out']) for r in runs.values())}")
+    for n in (1, 2):
+        e, d = runs[f"embedded {n}"]["wall_s"], runs[f"dask {n}"]["wall_s"]
+        print(f"Dask overhead at {n} worker(s): {100 * (d / e - 1):+.1f} % (target <= 5 %)")
+    for eng in ("embedded", "dask"):
+        sp = runs[f"{eng} 1"]["wall_s"] / runs[f"{eng} 2"]["wall_s"]
+        print(f"{eng}: 2 workers {sp:.2f}x faster than 1 (target >= 1.8x)")
+
+    three = run_learn(bags, cfg, args.preset, out / "embedded_2_3x", ["--jobs", "2"])
+    one = runs["embedded 2"]
+    rows1, rows3 = one["summary"]["data"]["rows"], three["summary"]["data"]["rows"]
+    print(f"3x the rows ({rows1} -> {rows3}, x{rows3 / rows1:.2f}): time x{three['wall_s'] / one['wall_s']:.2f}, "
+          f"worst worker RSS {one['worker_peak_mb']:.0f} -> {three['worker_peak_mb']:.0f} MB "
+          f"(x{three['worker_peak_mb'] / one['worker_peak_mb']:.2f}); {vi_memory(three['summary'])} "
+          "(target: at most linear in rows)")
+
+    if not args.skip_paper:
+        # Paper-size tasks: 2 model runs and 2 value-iteration runs at the paper's settings.
+        doc = yaml.safe_load(cfg.read_text())
+        doc["presets"] = {"probe": {"model": {"n_runs": 2}, "value": {"n_runs": 2}}}
+        probe_cfg = Path(tempfile.mkdtemp()) / "learn_arm_probe.yaml"
+        probe_cfg.write_text(yaml.safe_dump(doc))
+        paper = run_learn(bags[:1], probe_cfg, "probe", out / "paper_tasks", ["--jobs", "2"])
+        s = paper["summary"]["runs"]
+        t_model = max(t for ts in s["model_run_s"].values() for t in ts)
+        t_vi = max(f["seconds"] for f in s["value_iteration_runs"])
+        serial = runs["embedded 1"]["summary"]["runs"]
+        rest = runs["embedded 1"]["learn_s"] - sum(sum(ts) for ts in serial["model_run_s"].values()) \
+            - sum(f["seconds"] for f in serial["value_iteration_runs"])
+        print(f"paper-size tasks (measured, 2 of each on 2 workers): model run <= {t_model:.1f} s, value-iteration "
+              f"run (200 iterations, scored) <= {t_vi:.1f} s; {vi_memory(paper['summary'])} (target peak <= 300 MB)")
+        projected = t_model + t_vi + rest
+        print(f"PROJECTION (by calculation, not measured): the arm paper pipeline on 30 workers = one wave of 30 "
+              f"model runs ({t_model:.0f} s) + one wave of 30 value-iteration runs ({t_vi:.0f} s) + the serial "
+              f"rest ({rest:.0f} s, measured at one job) = {projected:.0f} s (goal < 60 s)")
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
