@@ -77,9 +77,10 @@ def test_demo_prints_the_table_and_where_things_are(story):
 def test_the_bag_holds_exactly_what_the_dynamics_give(story):
     out, _ = story
     bag = out / "bag"
-    assert read_custom_data(bag) == {"plant": "arm", "protocol": "arm_paper"}
-    meas = read_measurements(bag)
     protocol = load_protocol(CONFIG / "protocol_arm.yaml", seed=STORY_SEED)
+    assert read_custom_data(bag) == {"plant": "arm", "protocol": "arm_paper",
+                                     "episode_samples": ",".join(str(e.steps + 1) for e in protocol.episodes)}
+    meas = read_measurements(bag)
     arm = make_plant("arm")
     # The plant's own step 0 (before the first reset) may or may not be recorded.
     starts = [i for i in range(len(meas)) if meas.step[i] == 0]

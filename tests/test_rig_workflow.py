@@ -22,9 +22,10 @@ from symrl_learning.io.policy_file import load_policy
 
 ROOT = Path(__file__).resolve().parents[1]
 STARTS, CONTROL_S = 4, 6.0
-# Measured (closing note of the "one house" issue): the small preset on 6 recordings (seeds 0 and 1, three
-# each) reached pi/4 from MEASURED of 4 starts; the minimum asserted leaves a start of margin.
-MIN_DISCRETE, MIN_REFINED = 3, 3
+# Measured on this machine: the small preset on 6 recordings (seeds 0 and 1, three each) reached pi/4 from
+# 4 of 4 starts with the discrete policy in all 6, and from 4, 3, 4, 4, 3, 4 with the refinement (the tiny
+# preset: 0 to 4 of 4 in both modes). The minimum asserted is a start below the least seen.
+MIN_DISCRETE, MIN_REFINED = 3, 2
 
 
 def test_rig_workflow_on_the_emulator(ros_domain, tmp_path):

@@ -5,8 +5,11 @@
 
 Init with rclpy's signal handlers off, build the node, serve its control path
 (control_path.spin) until SIGINT or SIGTERM, then stop in order: the spin
-loop ends, the executor thread is joined, the node is destroyed, the context
-shut down. Exit 0 on a signal, 2 (with the message) when the node refuses its
+loop ends, the executor thread is joined, every reliable publisher waits
+until its subscribers have acknowledged what it sent (a plant stopped at the
+end of a recording must not take the last samples with it: the recorder's
+side of a reliable match may be hundreds of samples behind), the node is
+destroyed, the context shut down. Exit 0 on a signal, 2 (with the message) when the node refuses its
 parameters or files (a ValueError from its constructor).
 """
 
@@ -14,9 +17,12 @@ from __future__ import annotations
 
 import signal
 import sys
+import time
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
+from rclpy.qos import ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from symrl_common import control_path
@@ -52,5 +58,17 @@ def run(make_node, name: str, args=None) -> None:
         raise SystemExit(2) from None
     finally:
         if node is not None:
+            deliver_before_exit(node)
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def deliver_before_exit(node, timeout_s: float = 5.0) -> None:
+    """Wait (bounded) until every subscriber has acknowledged each reliable publisher's samples."""
+    deadline = time.monotonic() + timeout_s
+    for pub in list(node.publishers):
+        if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE and rclpy.ok(context=node.context):
+            left = max(0.0, deadline - time.monotonic())
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                print(f"{node.get_name()}: {pub.topic_name}: not every subscriber acknowledged the last samples "
+                      f"within {timeout_s} s", file=sys.stderr, flush=True)

@@ -3,10 +3,11 @@
 import copy
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
-from symrl_learning.io.learn_config import ConfigError, load_config, parse_config
+from symrl_learning.io.learn_config import ConfigError, load_config, model_rows, parse_config
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 
@@ -135,3 +136,55 @@ def test_unreadable_files_are_clear_errors(tmp_path):
     (tmp_path / "bad.yaml").write_text("format: [unclosed\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load_config(tmp_path / "bad.yaml")
+
+
+def narx_data():
+    """Two episodes of alpha; one step of 1.0 rad (a glitch) at k = 5 of the first."""
+    from symrl_learning.core.narx import Episode, NarxLayout, build_dataset
+
+    y = np.linspace(0.0, 0.9, 10)[:, None]
+    y[5, 0] += 1.0
+    eps = [Episode(y, np.zeros(9), "a", 0), Episode(np.linspace(2.0, 2.9, 10)[:, None], np.zeros(9), "b", 0)]
+    return build_dataset(eps, NarxLayout(("alpha",), 2, 2))
+
+
+def test_model_row_rules_keep_bad_rows_out_and_count_them():
+    doc = arm_doc()
+    doc["model"].update(domain={"alpha": [-1.0, 2.5]}, max_step={"alpha": 0.5}, skip_after_reset=1)
+    cfg = parse_config(doc, "cfg.yaml")
+    data = narx_data()  # rows k = 1..8 of each episode: 16 rows
+    keep, dropped = model_rows(cfg, data)
+    # max_step: the rows whose lags or target touch the glitch at k = 5 (k = 4, 5, 6) of episode a;
+    # domain: episode b's rows with alpha above 2.5; skip_after_reset: k = 1 of each episode (first_row is 1).
+    assert dropped["max_step alpha"] == 3
+    assert dropped["domain alpha"] == int(np.count_nonzero(np.linspace(2.0, 2.9, 10)[1:10] > 2.5))
+    assert keep.sum() == 16 - sum(dropped.values())
+    assert not keep[(data.episode == 0) & (data.k == 1)].any() and not keep[(data.episode == 0) & (data.k == 5)].any()
+    assert keep[(data.episode == 0) & (data.k == 2)].all()
+    plain = parse_config(arm_doc(), "cfg.yaml")
+    keep, dropped = model_rows(plain, data)
+    assert keep.all() and dropped == {}
+
+
+def test_model_row_rules_are_checked():
+    for change, why in ((lambda m: m.update(max_step={"alpha": -1}), "model.max_step.alpha: must be a finite number"),
+                        (lambda m: m.update(max_step={"beta": 1}), "'beta' is not an output"),
+                        (lambda m: m.update(skip_after_reset=-2), "skip_after_reset: must be an integer >= 0"),
+                        (lambda m: m.update(domain={"alpha": [3, 1]}), "model.domain.alpha: low must be below high")):
+        doc = arm_doc()
+        change(doc["model"])
+        assert why in refused(doc)
+
+
+def test_angles_declare_periodic_outputs_for_the_reward():
+    doc = arm_doc()
+    doc["angles"] = ["alpha"]
+    cfg = parse_config(doc, "cfg.yaml")
+    assert cfg.angles == ("alpha",) and cfg.reward.angles == ("alpha",)
+    assert cfg.reward.to_dict()["type"] == "quadratic"  # the short form cannot carry angles
+    assert parse_config(arm_doc(), "cfg.yaml").reward.angles == ()  # the paper's behaviour: raw angles
+    doc["angles"] = ["beta"]
+    assert "angles: must list outputs" in refused(doc)
+    hopper = yaml.safe_load((CONFIG / "learn_hopper.yaml").read_text())
+    hopper["angles"] = ["y1"]
+    assert "['y1'] are not angles of the hopper" in refused(hopper)

@@ -2,6 +2,11 @@
 
 The simulator runs in lockstep and waits for the recorder and the excitation
 node before step 0, so the bag holds every sample from the first reset on.
+At the end the plant is stopped first, and it exits only when the recorder has
+acknowledged every sample it published (symrl_common.node_main); then the
+recorder takes what it has received and closes the bag. The protocol's
+samples per episode go into the bag's custom_data (``episode_samples``), so
+``learn`` can tell a bag that lost its tail.
 """
 
 from __future__ import annotations
@@ -10,13 +15,24 @@ from pathlib import Path
 
 from symrl_common.processes import NodeDied, NodeGroup, executable, ros_args
 
+from symrl_learning.io.excitation_protocol import Protocol, load_protocol
+
+
+def episode_samples(protocol: Protocol) -> str:
+    """Samples each episode of a protocol gives a recording ("601,601,51,..."); "" when an episode does
+    not start with a reset (hardware: its samples run on from the last episode)."""
+    if any(ep.reset is None for ep in protocol.episodes):
+        return ""
+    return ",".join(str(ep.steps + 1) for ep in protocol.episodes)
+
 
 def collect(out: Path, plant: str, protocol: Path, protocol_name: str, seed: int, timeout_s: float = 900) -> Path:
     """Run ``protocol`` on plant_sim and record it to ``out/bag``; the bag's path."""
     bag = Path(out) / "bag"
+    expected = episode_samples(load_protocol(protocol, seed))
+    custom = [f"plant={plant}", f"protocol={protocol_name}"] + ([f"episode_samples={expected}"] if expected else [])
     with NodeGroup(Path(out) / "logs" / "collect") as group:
-        group.start("recorder", [executable("symrl_learning", "recorder"),
-                                 *ros_args(output=str(bag), custom_data=[f"plant={plant}", f"protocol={protocol_name}"])])
+        group.start("recorder", [executable("symrl_learning", "recorder"), *ros_args(output=str(bag), custom_data=custom)])
         group.start("plant_sim", [executable("symrl_plants", "plant_sim"),
                                   *ros_args(plant=plant, mode="lockstep", wait_for_subscribers=2, lockstep_timeout=5.0)])
         exc = group.start("excitation", [executable("symrl_learning", "excitation"),

@@ -2,15 +2,22 @@
 
     evaluate POLICY [--plant arm] [--engine pure|ros] [--mode lockstep|realtime]
              [--duration 10] [--tolerance 0.1] [--refine] [--out DIR]
+             [--attach [--namespace NS] [--starts JSON | --free N [--rest-s 5]]]
 
 Engines:
   pure  the policy on the plant's simulation model in this process (fast);
-  ros   the real plant_sim node, the real policy node and a recorder capturing
-        the run, started as processes; this process resets the plant to each
-        initial state and reads the measurements back.
+  ros   the real policy node and a recorder capturing the run, started as
+        processes, on plant_sim (started too), or with --attach on a plant
+        that is already running (a node of your own, the pendulum driver):
+        its measurement, command and reset, in --namespace.
 
-Both need the plant's simulation model (symrl_plants.specs); a policy for a
-plant without one (the pendulum rig, a user's own plant) is refused.
+Starts: the plant spec's (the paper's), or --starts '[[0.5, 0.0], ...]' (the
+states the plant's reset service takes). A rig that cannot be reset: --free N
+runs, each from where the plant comes to rest with the safe input held for
+--rest-s seconds (the policy node is stopped meanwhile).
+
+The pure engine needs the plant's simulation model (symrl_plants.specs); a
+policy for a plant without one is refused, not run on another plant's model.
 
 It prints per initial state the time to reach and stay within the tolerance
 of the reference, the steady-state error and the cumulative reward (the sum of
@@ -21,7 +28,9 @@ rho over the run), a summary beside the paper's claim, and writes PNG plots
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -38,18 +47,35 @@ class EvaluateError(ValueError):
     pass
 
 
+@dataclass(frozen=True)
+class PlantInfo:
+    """What judging a run needs of a plant without a simulation model: its name and Ts."""
+
+    name: str
+    ts: float
+
+
 def evaluate(policy_path, plant_name=None, engine="pure", mode="lockstep", duration_s=None, tolerance=0.1,
-             reach_within_s=5.0, refine=False, out=None, starts=None):
+             reach_within_s=5.0, refine=False, out=None, starts=None, attach=False, namespace="", free_runs=0,
+             rest_s=5.0):
     """(results, rollout, out dir, plant name); see the module's docstring."""
     loaded = load_policy(policy_path)
     plant_name = plant_name or loaded.plant
     check_policy_fits(loaded, plant_name)
     spec = spec_of(plant_name)
-    if spec is None or spec.model is None:
+    if (attach or free_runs) and engine != "ros":
+        raise EvaluateError("--attach and --free need --engine ros (they run the policy node on a running plant)")
+    if not attach and (spec is None or spec.model is None):
         raise EvaluateError(f"plant {plant_name!r} has no simulation model in symrl_plants, so there is "
-                            "nothing to evaluate the policy on here; run it on the plant itself")
-    plant = spec.simulator()
-    starts = [list(s) for s in (starts if starts is not None else spec.starts)]
+                            "nothing to evaluate the policy on here; run it on the plant itself with "
+                            "--engine ros --attach")
+    plant = spec.simulator() if spec is not None and spec.model is not None else PlantInfo(plant_name, loaded.ts)
+    if starts is None and not free_runs:
+        if spec is None or not spec.starts:
+            raise EvaluateError(f"plant {plant_name!r} has no default starts: give --starts (states for its "
+                                "reset service) or --free N")
+        starts = spec.starts
+    starts = [list(map(float, s)) for s in starts] if not free_runs else [[float("nan")]] * free_runs
     duration_s = duration_s or 10.0
     n_steps = int(round(duration_s / plant.ts))
     out = Path(out) if out else Path(f"evaluate-{plant.name}-{engine}")
@@ -60,7 +86,10 @@ def evaluate(policy_path, plant_name=None, engine="pure", mode="lockstep", durat
     else:
         from symrl_learning.nodes.evaluator import run_on_ros  # rclpy only for this engine
 
-        run, bag = run_on_ros(loaded, plant, starts, n_steps, mode, refine, out)
+        run, bag = run_on_ros(loaded, plant.name, plant.ts, starts, n_steps, out, mode=mode, attach=attach,
+                              namespace=namespace, free_runs=free_runs, rest_s=rest_s, refine=refine)
+        if free_runs:  # each free run starts where the plant rested: that sample is its start
+            starts = [list(map(float, run.y[i, 0])) for i in range(len(run))]
         results = judge(plant, loaded.policy, starts, run, tolerance, reach_within_s)
     names = list(loaded.layout.outputs)
     ref = loaded.policy.reward.spec.reference
@@ -69,11 +98,22 @@ def evaluate(policy_path, plant_name=None, engine="pure", mode="lockstep", durat
         plot_runs(out / f"runs_{i // 4:02d}.png", group, names, ref,
                   title=f"{plant.name}, {engine} engine: policy {Path(loaded.path).name}")
     doc = {"policy": loaded.path, "sha256": loaded.sha256, "plant": plant.name, "engine": engine,
-           "mode": mode if engine == "ros" else None, "duration_s": duration_s, "tolerance": tolerance,
+           "mode": mode if engine == "ros" and not attach else None, "attach": attach, "namespace": namespace,
+           "free_runs": free_runs, "duration_s": duration_s, "tolerance": tolerance,
            "refine": refine, "bag": str(bag) if bag else None, "results": [r.to_dict() for r in results],
            "trajectories": [{"y": run.y[i].tolist(), "u": run.u[i].tolist()} for i in range(len(run))]}
     write_json_atomic(out / "results.json", doc)
     return results, run, out, plant.name
+
+
+def _starts(text):
+    try:
+        value = json.loads(text)
+        if isinstance(value, list) and value and all(isinstance(s, list) and s for s in value):
+            return [[float(v) for v in s] for s in value]
+    except (ValueError, TypeError):
+        pass
+    raise argparse.ArgumentTypeError(f"--starts must be a JSON list of state vectors, e.g. [[0.5, 0.0]], got {text!r}")
 
 
 def main(argv=None):
@@ -87,10 +127,20 @@ def main(argv=None):
     ap.add_argument("--reach-within", type=float, default=5.0)
     ap.add_argument("--refine", action="store_true", help="continuous refinement between actions")
     ap.add_argument("--out", help="output directory for plots, results.json (and the bag)")
+    ap.add_argument("--attach", action="store_true", help="ros engine: use a plant that is already running")
+    ap.add_argument("--namespace", default="", help="--attach: the plant's namespace (e.g. /rig)")
+    ap.add_argument("--starts", type=_starts, help="start states for the plant's reset service, as JSON")
+    ap.add_argument("--free", type=int, default=0, metavar="N", help="N free runs instead of resets (a rig)")
+    ap.add_argument("--rest-s", type=float, default=5.0, help="--free: seconds of safe input before each run")
     args = ap.parse_args(argv)
+    if args.free and args.starts:
+        ap.error("--free and --starts exclude each other: a free run starts where the plant rests")
+    if args.free < 0 or args.rest_s < 0:
+        ap.error("--free and --rest-s must be >= 0")
     try:
         results, _, out, plant = evaluate(args.policy, args.plant, args.engine, args.mode, args.duration,
-                                          args.tolerance, args.reach_within, args.refine, args.out)
+                                          args.tolerance, args.reach_within, args.refine, args.out, args.starts,
+                                          args.attach, args.namespace, args.free, args.rest_s)
     except (ArtifactError, EvaluateError, FileExistsError, FileNotFoundError, TimeoutError, RuntimeError) as err:
         print(f"evaluate: error: {err}", file=sys.stderr)
         return 2

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from symrl_learning.core.narx import LayoutError, NarxLayout
-from symrl_learning.core.reward import QuadraticTracking, RewardError, parse_reward
+from symrl_learning.core.reward import QuadraticReward, RewardError, parse_reward
 from symrl_learning.io.yamlfile import read_yaml
 from symrl_learning.sngp import resolve_function_set
 from symrl_plants.specs import SPECS, spec_of
@@ -69,13 +69,17 @@ class LearnConfig:
     model: SearchSettings
     value: SearchSettings
     actions: tuple[float, ...]
-    reward: QuadraticTracking
+    reward: QuadraticReward
     selection_outputs: tuple[tuple[float, ...], ...]
     selection_horizon: int
     check_states: tuple[tuple[float, ...], ...]
     check_duration_s: float
     check_tolerance: float
     value_domain: dict  # output -> (lo, hi): V-iteration rows have every lag of it inside
+    angles: tuple[str, ...]  # periodic outputs (period 2 pi): rewards and evaluation wrap their errors
+    model_domain: dict  # output -> (lo, hi): model rows have every lag and the target inside
+    model_max_step: dict  # output -> bound: model rows whose samples change by more per Ts are left out
+    model_skip_after_reset: int  # the first N rows of every episode are left out of model fitting
     preset: str | None
 
 
@@ -177,6 +181,47 @@ def _domain(sec: _Section, layout: NarxLayout) -> dict:
     return out
 
 
+def _bounds(sec: _Section, layout: NarxLayout) -> dict:
+    out = {}
+    for name in list(sec.doc):
+        if name not in layout.outputs:
+            raise ConfigError(f"{sec.where}: {name!r} is not an output {list(layout.outputs)}")
+        out[name] = sec.float(name, 0.0, math.inf, open_lo=True)
+    return out
+
+
+def model_rows(cfg: LearnConfig, data) -> tuple[np.ndarray, dict[str, int]]:
+    """Which NARX rows the process model is fitted and validated on, and how many each rule left out.
+
+    model.domain: every lag of the output and its target y_{k+1} inside [low, high];
+    model.max_step: no two consecutive samples of the row (its lags and the target)
+    further apart than the bound (a saturated or glitching sensor, a velocity limit);
+    model.skip_after_reset: not among the first N rows of an episode.
+    """
+    lay = cfg.layout
+    keep = np.ones(len(data), dtype=bool)
+    dropped = {}
+    for name, (lo, hi) in cfg.model_domain.items():
+        i = lay.outputs.index(name)
+        c = i * lay.ny
+        vals = np.column_stack([data.X[:, c : c + lay.ny], data.Y[:, i]])
+        rule = np.all((vals >= lo) & (vals <= hi), axis=1)
+        dropped[f"domain {name}"] = int(np.count_nonzero(keep & ~rule))
+        keep &= rule
+    for name, bound in cfg.model_max_step.items():
+        i = lay.outputs.index(name)
+        c = i * lay.ny
+        seq = np.column_stack([data.Y[:, i], data.X[:, c : c + lay.ny]])  # y_{k+1}, y_k, ..., newest first
+        rule = np.all(np.abs(np.diff(seq, axis=1)) <= bound, axis=1)
+        dropped[f"max_step {name}"] = int(np.count_nonzero(keep & ~rule))
+        keep &= rule
+    if cfg.model_skip_after_reset:
+        rule = data.k - lay.first_row >= cfg.model_skip_after_reset
+        dropped["skip_after_reset"] = int(np.count_nonzero(keep & ~rule))
+        keep &= rule
+    return keep, dropped
+
+
 def value_rows(cfg: LearnConfig, xi: np.ndarray) -> np.ndarray:
     """Which regressors enter value iteration: all lags of each bounded output inside its domain."""
     keep = np.ones(len(xi), dtype=bool)
@@ -223,8 +268,18 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
         layout = NarxLayout.from_dict(top.raw("layout"))
     except LayoutError as err:
         raise ConfigError(f"{source}.{err}") from None
+    angles = top.raw("angles", [])
+    if not isinstance(angles, list) or not all(a in layout.outputs for a in angles):
+        raise ConfigError(f"{source}.angles: must list outputs of the layout {list(layout.outputs)}, got {angles!r}")
+    if spec is not None and not set(angles) <= set(spec.angles):
+        raise ConfigError(f"{source}.angles: {sorted(set(angles) - set(spec.angles))} are not angles of the "
+                          f"{plant} (symrl_plants.specs: {list(spec.angles)})")
     try:
         reward = parse_reward(top.raw("reward"), f"{source}.reward")
+        if reward.angles and tuple(reward.angles) != tuple(angles):
+            raise RewardError(f"{source}.reward.angles: declare periodic outputs once, in {source}.angles")
+        if angles:
+            reward = QuadraticReward(reward.terms, reward.on, tuple(angles))
         reward.bind(layout)
     except RewardError as err:
         raise ConfigError(str(err)) from None
@@ -243,6 +298,8 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
     model = top.section("model")
     value = top.section("value")
     domain = _domain(value.section("domain", {}), layout)
+    model_domain = _domain(model.section("domain", {}), layout)
+    model_max_step = _bounds(model.section("max_step", {}), layout)
     check = top.section("physical_check", {})
     if check.doc and (spec is None or spec.model is None):
         raise ConfigError(f"{source}.physical_check: the plant {plant!r} has no simulation model in "
@@ -273,6 +330,10 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
         check_duration_s=check.float("duration_s", 0.0, 3600.0, default=5.0, open_lo=True),
         check_tolerance=check.float("tolerance", 0.0, math.inf, default=0.1, open_lo=True),
         value_domain=domain,
+        angles=tuple(angles),
+        model_domain=model_domain,
+        model_max_step=model_max_step,
+        model_skip_after_reset=model.int("skip_after_reset", 0, default=0),
         preset=preset,
     )
     if not cfg.selection_outputs:

@@ -1,10 +1,23 @@
-"""The ROS engine of ``evaluate``: a policy on the real nodes, a reset per start.
+"""The ROS engine of ``evaluate``: a policy on real nodes, judged from a set of starts.
 
-Starts plant_sim, the policy node and a recorder capturing the run, as
-processes; an ``Evaluator`` node in this process resets the plant to each
-initial state (the plant's ``reset`` service) and collects the episode that
-follows from ``measurement``. The runs come back as a core.rollout.Rollout, so
-they are judged exactly as the pure engine's are.
+Two ways to get a plant:
+
+- simulated: plant_sim is started as a process (lockstep or realtime);
+- attached (``--attach``): a plant that is already running (a node of your own,
+  the pendulum driver on a rig), found in ``namespace``.
+
+The policy node and a recorder capturing the run are started as processes.
+An ``Evaluator`` node in this process then makes each run:
+
+- from a reset: it calls the plant's ``reset`` service with the start state
+  and collects the episode that follows (steps 0..n);
+- free (a rig that cannot be reset): it stops the policy node and answers the
+  plant's measurements with the safe input for ``rest_s`` seconds, so the plant
+  comes to rest where it rests on its own (a pendulum hanging down), starts the
+  policy node again and collects n + 1 samples from its first answer on.
+
+The runs come back as a core.rollout.Rollout, so they are judged exactly as
+the pure engine's are.
 """
 
 from __future__ import annotations
@@ -16,79 +29,142 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from rclpy.node import Node
-from symrl_msgs.msg import Measurement
+from symrl_common.processes import NodeGroup, executable, ros_args
+from symrl_common.qos import COMMAND_QOS
+from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
 
-from symrl_common.processes import NodeGroup, executable, ros_args
 from symrl_learning.core.rollout import Rollout
 
 
 class Evaluator(Node):
-    """Resets the plant and records one episode of ``n_steps + 1`` samples from step 0."""
-
-    def __init__(self, **kwargs):
-        super().__init__("evaluate", **kwargs)
+    def __init__(self, namespace: str = "", safe_u: float = 0.0, **kwargs):
+        super().__init__("evaluate", namespace=namespace or "", **kwargs)
+        self.safe_u = float(safe_u)
         self.episode: list = []
-        self.recording = False
+        self.mode = None  # None: not recording; "reset": from step 0; "free": from the policy's first answer
+        self.resting = False
+        self.policy_answered = False
         self.create_subscription(Measurement, "measurement", self.on_measurement, 1000)
+        self.create_subscription(Command, "command", self.on_command, 100)
+        self.command_pub = self.create_publisher(Command, "command", COMMAND_QOS)
         self.reset_client = self.create_client(Reset, "reset")
+        self.heard = 0
 
     def on_measurement(self, msg: Measurement) -> None:
-        if not self.recording:
-            return
-        if msg.step == 0 and self.episode:
-            self.episode.clear()  # the reset's step 0 arrived after older samples
-        if (not self.episode and msg.step == 0) or (self.episode and msg.step == self.episode[-1].step + 1):
-            self.episode.append(msg)
+        self.heard += 1
+        if self.resting:
+            self.command_pub.publish(Command(step=msg.step, u=self.safe_u, action_index=-1, source="evaluate"))
+        if self.mode == "reset":
+            if msg.step == 0 and self.episode:
+                self.episode.clear()  # the reset's step 0 arrived after older samples
+            if (not self.episode and msg.step == 0) or (self.episode and msg.step == self.episode[-1].step + 1):
+                self.episode.append(msg)
+        elif self.mode == "free" and self.policy_answered:
+            if not self.episode or msg.step == self.episode[-1].step + 1:
+                self.episode.append(msg)
+            else:
+                self.episode.clear()  # a gap: start the run again from here
 
-    def run_from(self, x0, n_steps: int, timeout_s: float, check=lambda: None):
-        """y (n+1, n_out) and u_applied (n,) of the episode after a reset to x0."""
-        self.episode.clear()
-        self.recording = True
-        future = self.reset_client.call_async(Reset.Request(state=[float(v) for v in x0]))
+    def on_command(self, msg: Command) -> None:
+        if msg.source == "policy":
+            self.policy_answered = True
+            self.resting = False  # the policy answers now
+
+    def spin_until(self, done, timeout_s: float, what: str, check=lambda: None) -> None:
         deadline = time.monotonic() + timeout_s
-        while len(self.episode) <= n_steps:
+        while not done():
             rclpy.spin_once(self, timeout_sec=0.05)
             check()
             if time.monotonic() > deadline:
-                raise TimeoutError(f"{len(self.episode)} of {n_steps + 1} samples came after the reset")
-        self.recording = False
-        if not future.result().success:
-            raise RuntimeError(f"reset refused: {future.result().message}")
+                raise TimeoutError(what)
+
+    def _record(self, n_steps: int, timeout_s: float, check):
+        self.spin_until(lambda: len(self.episode) > n_steps, timeout_s,
+                        f"{len(self.episode)} of {n_steps + 1} samples came", check)
+        self.mode = None
         ep = self.episode[: n_steps + 1]
         return np.array([m.y for m in ep]), np.array([m.u_applied for m in ep[1:]])
 
+    def run_from_reset(self, x0, n_steps: int, timeout_s: float, check=lambda: None):
+        """y (n+1, n_out) and u_applied (n,) of the episode after a reset to x0."""
+        self.episode.clear()
+        self.mode = "reset"
+        future = self.reset_client.call_async(Reset.Request(state=[float(v) for v in x0]))
+        y, u = self._record(n_steps, timeout_s, check)
+        if not future.result().success:
+            raise RuntimeError(f"reset refused: {future.result().message}")
+        return y, u
 
-def run_on_ros(loaded, plant, starts, n_steps: int, mode: str, refine: bool, out: Path) -> tuple[Rollout, Path]:
-    """Closed loop over ROS: plant_sim + policy + recorder processes, a reset per start."""
+    def run_free(self, n_steps: int, timeout_s: float, start_policy, check=lambda: None):
+        """The same, from wherever the plant is when the (re)started policy node first answers."""
+        self.episode.clear()
+        self.policy_answered = False
+        self.mode = "free"
+        start_policy()
+        return self._record(n_steps, timeout_s, check)
+
+    def rest(self, seconds: float, check=lambda: None) -> None:
+        """Answer every measurement with the safe input for ``seconds`` (the policy node is stopped)."""
+        self.resting = True
+        t_end = time.monotonic() + seconds
+        self.spin_until(lambda: time.monotonic() > t_end, seconds + 1.0, "rest", check)
+
+
+def run_on_ros(loaded, plant_name: str, ts: float, starts, n_steps: int, out: Path, *, mode: str = "lockstep",
+               attach: bool = False, namespace: str = "", free_runs: int = 0, rest_s: float = 5.0,
+               refine: bool = False) -> tuple[Rollout, Path]:
+    """Closed loop over ROS from each start (or ``free_runs`` free runs); the runs and the bag."""
     bag = out / "bag"
     if bag.exists():
         raise FileExistsError(f"{bag} exists; choose another --out")
+    ns = ["-r", f"__ns:={namespace}"] if namespace else []
+    policy_cmd = [executable("symrl_learning", "policy"),
+                  *ros_args(policy=loaded.path, plant=plant_name, refine=refine), *ns]
+    timeout = 60 + n_steps * ts * 3
     with NodeGroup(out / "logs") as group:
         group.start("recorder", [executable("symrl_learning", "recorder"),
-                                 *ros_args(output=str(bag), custom_data=[f"plant={plant.name}", "protocol=evaluate"])])
-        group.start("policy", [executable("symrl_learning", "policy"),
-                               *ros_args(policy=loaded.path, plant=plant.name, refine=refine)])
-        group.start("plant_sim", [executable("symrl_plants", "plant_sim"),
-                                  *ros_args(plant=plant.name, mode=mode, wait_for_subscribers=3,
-                                            lockstep_timeout=2.0)])
+                                 *ros_args(output=str(bag), custom_data=[f"plant={plant_name}", "protocol=evaluate"]),
+                                 *ns])
+        if not free_runs:
+            group.start("policy", policy_cmd)
+        if not attach:
+            group.start("plant_sim", [executable("symrl_plants", "plant_sim"),
+                                      *ros_args(plant=plant_name, mode=mode, wait_for_subscribers=3,
+                                                lockstep_timeout=2.0)])
         rclpy.init()
-        node = Evaluator()
+        node = Evaluator(namespace)
         ys, us = [], []
         try:
-            deadline = time.monotonic() + 30
-            while not node.reset_client.wait_for_service(timeout_sec=0.5):
-                group.check()
-                if time.monotonic() > deadline:
-                    raise TimeoutError("plant_sim's reset service did not appear within 30 s")
-            for i, x0 in enumerate(starts):
-                y, u = node.run_from(x0, n_steps, 60 + n_steps * plant.ts * 3, group.check)
-                ys.append(y)
-                us.append(u)
-                print(f"[evaluate] ros: start {i + 1}/{len(starts)} done", file=sys.stderr, flush=True)
+            if free_runs:
+                node.spin_until(lambda: node.heard > 0, 30, f"no measurement on {namespace or ''}/measurement "
+                                "within 30 s: is the plant running?", group.check)
+                for i in range(free_runs):
+                    node.rest(rest_s, group.check)
+                    holder = {}
+
+                    def start_policy(i=i):
+                        holder["proc"] = group.start(f"policy{i}", policy_cmd)
+
+                    y, u = node.run_free(n_steps, timeout, start_policy, group.check)
+                    node.resting = True  # hold the plant with the safe input while the policy stops
+                    group.stop(holder["proc"])
+                    ys.append(y)
+                    us.append(u)
+                    print(f"[evaluate] ros: free run {i + 1}/{free_runs} done", file=sys.stderr, flush=True)
+                node.resting = False
+            else:
+                node.spin_until(lambda: node.reset_client.wait_for_service(timeout_sec=0.5), 30,
+                                f"no reset service at {node.reset_client.srv_name} within 30 s"
+                                + (" (a plant that cannot be reset: use free runs)" if attach else ""), group.check)
+                for i, x0 in enumerate(starts):
+                    y, u = node.run_from_reset(x0, n_steps, timeout, group.check)
+                    ys.append(y)
+                    us.append(u)
+                    print(f"[evaluate] ros: start {i + 1}/{len(starts)} done", file=sys.stderr, flush=True)
         finally:
             node.destroy_node()
             rclpy.try_shutdown()
-    run = Rollout(np.arange(n_steps + 1) * plant.ts, np.array(ys), np.array(us), None,
-                  np.zeros((len(starts), n_steps), dtype=bool))
+    run = Rollout(np.arange(n_steps + 1) * ts, np.array(ys), np.array(us), None,
+                  np.zeros((len(ys), n_steps), dtype=bool))
     return run, bag

@@ -43,18 +43,19 @@ def judge(plant, policy: GreedyPolicy, starts, run: Rollout, tolerance: float = 
     spec = spec_of(plant.name)
     criterion = spec.criterion if spec is not None else "settle"
     out_i = policy.reward.output_index
-    reference = policy.reward.spec.reference
+    reward = policy.reward.spec
     rewards = rewards_along(policy.reward, policy.layout, run.y, run.u)
     base = rewards_along(policy.reward, policy.layout, baseline.y, baseline.u) if baseline is not None else None
     results = []
     for i, x0 in enumerate(starts):
         y = run.y[i, :, out_i]
-        settle = settle_time(run.t, y, reference, tolerance)
+        err = reward.error(y)  # to the tracked reference; wrapped where the output is an angle
+        settle = settle_time(run.t, err, tolerance)
         if criterion == "keeps_hopping":
             ok = keeps_hopping(y, plant.ts)
         else:
             ok = settle is not None and settle <= reach_within_s
-        results.append(StartResult(list(map(float, x0)), settle, steady_state_error(y, reference),
+        results.append(StartResult(list(map(float, x0)), settle, steady_state_error(err),
                                    float(np.sum(rewards[i])), ok,
                                    None if base is None else float(np.sum(base[i]))))
     return results

@@ -33,7 +33,7 @@ from symrl_learning.core.policy import Greedy
 from symrl_learning.core.rollout import ModelPlant, rollout
 from symrl_learning.io.bags import read_custom_data, read_measurements
 from symrl_learning.io.jsonfile import write_json_atomic, write_text_atomic
-from symrl_learning.io.learn_config import LearnConfig, value_rows
+from symrl_learning.io.learn_config import LearnConfig, model_rows, value_rows
 from symrl_learning.io.model_file import save_model
 from symrl_learning.io.policy_file import LoadedPolicy, policy_from_dict, policy_to_dict, save_policy
 from symrl_learning.parallel import make_executor
@@ -62,7 +62,8 @@ def stage_seed(seed: int, stage: int) -> int:
 
 
 # --- 1. data ------------------------------------------------------------
-def load_data(bags, cfg: LearnConfig) -> tuple[NarxData, list[dict]]:
+def load_data(bags, cfg: LearnConfig) -> tuple[NarxData, list[dict], dict]:
+    """The NARX rows of the bags, the model.domain rules applied (then ``subsample``); per-bag info; what the rules left out."""
     episodes, info = [], []
     for bag in bags:
         meas = read_measurements(bag, cfg.topic)
@@ -76,12 +77,44 @@ def load_data(bags, cfg: LearnConfig) -> tuple[NarxData, list[dict]]:
             raise LearnError(f"{bag}: recorded from plant {custom['plant']!r}, the config is for {cfg.plant!r}")
         eps = split_episodes(meas.step, meas.y, meas.u_applied, f"{bag} {cfg.topic}")
         episodes += eps
-        info.append({"bag": str(bag), "samples": len(meas), "episodes": len(eps), "custom_data": custom})
+        info.append({"bag": str(bag), "samples": len(meas), "episodes": len(eps), "custom_data": custom,
+                     "complete": check_episodes(bag, eps, custom.get("episode_samples"))})
     data = build_dataset(episodes, cfg.layout, cfg.min_rows)
+    keep, excluded = model_rows(cfg, data)
+    if not keep.all():
+        log(f"model rows: {int(keep.sum())} of {len(data)} kept ("
+            + ", ".join(f"{rule}: {n} left out" for rule, n in excluded.items()) + ")")
+        data = data.subset(np.flatnonzero(keep))
+        if len(data) < cfg.min_rows:
+            raise LearnError(f"{len(data)} NARX rows are left after the model's row rules {excluded}; "
+                             f"at least {cfg.min_rows} needed ({cfg.source})")
     if cfg.subsample is not None and cfg.subsample < len(data):
         rng = np.random.default_rng(stage_seed(cfg.seed, 0))
         data = data.subset(np.sort(rng.choice(len(data), cfg.subsample, replace=False)))
-    return data, info
+    return data, info, excluded
+
+
+def check_episodes(bag, episodes, expected: str | None) -> bool | None:
+    """Whether a bag holds every sample its protocol gave (custom_data ``episode_samples``); warns if not.
+
+    The plant's own first samples before the protocol's first reset may come first
+    (an episode or two of a sample or so); they are not the protocol's. None: the bag
+    does not say what to expect.
+    """
+    if not expected:
+        return None
+    want = [int(n) for n in expected.split(",")]
+    got = [len(e.y) for e in episodes]
+    got = got[len(got) - len(want):] if len(got) >= len(want) and all(n <= 2 for n in got[:len(got) - len(want)]) \
+        else got
+    if got == want:
+        return True
+    short = [(i, g, w) for i, (g, w) in enumerate(zip(got, want)) if g != w]
+    where = (f"episode {short[0][0]} has {short[0][1]} samples, the protocol gave {short[0][2]}" if short
+             else f"{len(got)} episodes, the protocol has {len(want)}")
+    log(f"WARNING: {bag}: incomplete recording: {sum(got)} of {sum(want)} samples ({where}); "
+        "learning from what it holds")
+    return False
 
 
 # --- 2. process model ----------------------------------------------------
@@ -166,7 +199,7 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None) -> di
         shutil.rmtree(partial)  # a previous interrupted run: start over
     partial.mkdir(parents=True)
 
-    data, data_info = load_data(bags, cfg)
+    data, data_info, excluded = load_data(bags, cfg)
     train, val = data.split(cfg.train_fraction, cfg.split_seed)
     log(f"{len(data)} NARX rows from {len(bags)} bag(s): {len(train)} train, {len(val)} validation")
 
@@ -216,7 +249,8 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None) -> di
 
     summary = {
         "name": cfg.name, "plant": cfg.plant, "preset": cfg.preset, "jobs": executor.n_workers,
-        "data": {"rows": len(data), "train": len(train), "validation": len(val), "bags": data_info},
+        "data": {"rows": len(data), "train": len(train), "validation": len(val), "bags": data_info,
+                 "excluded_rows": excluded},
         "model": {o: {"best_val_rmse": m["val_rmse"], "median_val_rmse": float(np.median(m["run_rmses"])),
                       "runs": len(m["run_rmses"]), "run_rmses": m["run_rmses"],
                       "expression": model.models[o].text()} for o, m in model.metrics.items()},

@@ -29,19 +29,19 @@ class StartResult:
         return asdict(self)
 
 
-def settle_time(t: np.ndarray, y: np.ndarray, reference: float, tolerance: float) -> float | None:
-    """First t after which |y - reference| < tolerance to the end of the run; None: never."""
-    outside = np.flatnonzero(np.abs(y - reference) >= tolerance)
+def settle_time(t: np.ndarray, error: np.ndarray, tolerance: float) -> float | None:
+    """First t after which |error| < tolerance to the end of the run; None: never."""
+    outside = np.flatnonzero(np.abs(error) >= tolerance)
     if len(outside) == 0:
         return 0.0
-    if outside[-1] == len(y) - 1:
+    if outside[-1] == len(error) - 1:
         return None
     return float(t[outside[-1] + 1])
 
 
-def steady_state_error(y: np.ndarray, reference: float) -> float:
-    """Mean |y - reference| over the last fifth of the run."""
-    err = np.abs(y - reference)
+def steady_state_error(error: np.ndarray) -> float:
+    """Mean |error| over the last fifth of the run."""
+    err = np.abs(error)
     return float(err[-max(1, len(err) // 5):].mean())
 
 

@@ -1,0 +1,55 @@
+"""No lost samples: a recording stopped right after its protocol ends holds every sample, every time.
+
+collect() runs plant_sim (lockstep), the excitation node and a recorder as
+processes and stops them the moment the excitation is done (the order a demo
+or a user's script uses). Once in about 14 recordings that used to lose the
+bag's tail without an error; the plant now exits only when the recorder has
+acknowledged every sample, and learn checks each episode against the protocol.
+"""
+
+import numpy as np
+
+from symrl_learning.cli.collect import collect
+from symrl_learning.core.narx import split_episodes
+from symrl_learning.io.bags import read_custom_data, read_measurements
+from symrl_learning.pipeline.learn import check_episodes
+
+RUNS = 30
+PROTOCOL = """format: symrl.protocol/1
+name: short_arm
+plant: arm
+seed: 3
+segments:
+  - {type: random_every_step, steps: 150}
+  - {type: free_runs, steps: 40, u: 0.0, initial_states: [[0.5, 0.0], [2.0, 0.0]]}
+"""
+
+
+def test_every_recording_holds_every_sample(ros_domain, tmp_path):
+    proto = tmp_path / "short.yaml"
+    proto.write_text(PROTOCOL)
+    want = [151, 41, 41]
+    incomplete = []
+    for i in range(RUNS):
+        bag = collect(tmp_path / f"run{i}", "arm", proto, "short_arm", seed=i)
+        meas = read_measurements(bag)
+        custom = read_custom_data(bag)
+        assert custom["episode_samples"] == "151,41,41"
+        eps = split_episodes(meas.step, meas.y, meas.u_applied, str(bag))
+        if check_episodes(bag, eps, custom["episode_samples"]) is not True:
+            incomplete.append((i, [len(e.y) for e in eps]))
+        # The last episode ends at its last step, answered or not: nothing after it was lost.
+        assert meas.step[-1] == want[-1] - 1 and np.isfinite(meas.y).all()
+    assert incomplete == [], incomplete
+
+
+def test_learn_names_a_recording_that_lost_its_tail(tmp_path, capsys):
+    from symrl_learning.core.narx import Episode
+
+    short = [Episode(np.zeros((n, 1)), np.zeros(n - 1), "b", 0) for n in (1, 151, 41, 17)]
+    assert check_episodes("bag0", short, "151,41,41") is False
+    err = capsys.readouterr().err
+    assert "bag0: incomplete recording: 209 of 233 samples (episode 2 has 17 samples, the protocol gave 41)" in err
+    whole = [Episode(np.zeros((n, 1)), np.zeros(n - 1), "b", 0) for n in (1, 151, 41, 41)]
+    assert check_episodes("bag0", whole, "151,41,41") is True  # the plant's own step 0 first is not the protocol's
+    assert check_episodes("bag0", whole, None) is None
