@@ -14,14 +14,31 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 ARTIFACTS = ("model.json", "policy.json", "value_functions.jsonl")
 DASK = shutil.which("dask") or str(Path(sys.executable).with_name("dask"))
 
 
-def learn(bag, out, *engine, preset="tiny", log=None):
-    cmd = [sys.executable, "-m", "symrl_learning.cli.learn", str(bag), "--config", str(CONFIG / "learn_arm.yaml"),
+# The arm's config with a preset whose model runs last a few seconds each (a worker can be killed
+# while it computes one) and whose value iteration is tiny: the whole learn takes about 10 s.
+FAULTS = {"model": {"n_epochs": 3, "n_runs": 4},
+          "value": {"population_size": 100, "generations_per_iteration": 20, "n_runs": 4, "n_iterations": 4},
+          "selection": {"horizon": 40}}
+
+
+@pytest.fixture(scope="module")
+def config(tmp_path_factory):
+    doc = yaml.safe_load((CONFIG / "learn_arm.yaml").read_text())
+    doc["presets"]["faults"] = FAULTS
+    path = tmp_path_factory.mktemp("config") / "learn_arm.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def learn(bag, out, *engine, preset="tiny", log=None, config=CONFIG / "learn_arm.yaml"):
+    cmd = [sys.executable, "-m", "symrl_learning.cli.learn", str(bag), "--config", str(config),
            "--preset", preset, "--out", str(out), *engine]
     if log is None:
         return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
@@ -104,9 +121,9 @@ def test_a_dask_cluster_gives_the_same_bytes(arm_bag, embedded, cluster, tmp_pat
     same_bytes(embedded, tmp_path / "out")
 
 
-def start_and_wait_for_the_model_runs(arm_bag, out, address, log_path, preset="small"):
+def start_and_wait_for_the_model_runs(arm_bag, out, address, log_path, config, preset="faults"):
     log = open(log_path, "w")
-    proc = learn(arm_bag, out, "--scheduler", address, preset=preset, log=log)
+    proc = learn(arm_bag, out, "--scheduler", address, preset=preset, log=log, config=config)
     deadline = time.monotonic() + 60
     while "model alpha" not in log_path.read_text() and time.monotonic() < deadline:
         time.sleep(0.1)
@@ -115,21 +132,23 @@ def start_and_wait_for_the_model_runs(arm_bag, out, address, log_path, preset="s
     return proc
 
 
-def test_faults_a_killed_worker_costs_a_retry_a_lost_scheduler_a_clear_exit(arm_bag, tmp_path):
+def test_faults_a_killed_worker_costs_a_retry_a_lost_scheduler_a_clear_exit(arm_bag, config, tmp_path):
     """On a cluster of its own: one worker is killed mid-run, then the scheduler."""
     cluster = Cluster(tmp_path)
     try:
-        proc = start_and_wait_for_the_model_runs(arm_bag, tmp_path / "out", cluster.address, tmp_path / "a.log")
+        proc = start_and_wait_for_the_model_runs(arm_bag, tmp_path / "out", cluster.address, tmp_path / "a.log",
+                                                 config)
         cluster.workers[0].send_signal(signal.SIGKILL)
         assert proc.wait(timeout=600) == 0, (tmp_path / "a.log").read_text()[-3000:]
         assert cluster.workers[0].wait(5) == -signal.SIGKILL and cluster.workers[1].poll() is None
         assert "Remove worker" in (cluster.logs / "scheduler.log").read_text()  # the scheduler saw it go
         ref = tmp_path / "ref"
-        res = learn(arm_bag, ref, "--jobs", "1", preset="small")
+        res = learn(arm_bag, ref, "--jobs", "1", preset="faults", config=config)
         assert res.returncode == 0, res.stderr[-3000:]
         same_bytes(ref, tmp_path / "out")
         # Now the scheduler goes: learn ends with its own exit code and leaves nothing that looks finished.
-        proc = start_and_wait_for_the_model_runs(arm_bag, tmp_path / "out2", cluster.address, tmp_path / "b.log")
+        proc = start_and_wait_for_the_model_runs(arm_bag, tmp_path / "out2", cluster.address, tmp_path / "b.log",
+                                                 config)
         cluster.scheduler.send_signal(signal.SIGKILL)
         rc = proc.wait(timeout=120)
         text = (tmp_path / "b.log").read_text()
@@ -148,11 +167,12 @@ def test_an_unreachable_scheduler_is_refused_at_once(arm_bag, tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-def test_ctrl_c_cancels_the_runs_on_the_cluster(arm_bag, cluster, tmp_path):
+def test_ctrl_c_cancels_the_runs_on_the_cluster(arm_bag, cluster, config, tmp_path):
     from distributed import Client
 
     log_path = tmp_path / "learn.log"
-    proc = start_and_wait_for_the_model_runs(arm_bag, tmp_path / "out", cluster.address, log_path, preset="demo")
+    proc = start_and_wait_for_the_model_runs(arm_bag, tmp_path / "out", cluster.address, log_path, config,
+                                             preset="demo")
     try:
         proc.send_signal(signal.SIGINT)
         t0 = time.monotonic()
