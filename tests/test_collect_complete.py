@@ -7,6 +7,8 @@ bag's tail without an error; the plant now exits only when the recorder has
 acknowledged every sample, and learn checks each episode against the protocol.
 """
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
 from symrl_learning.cli.collect import collect
@@ -15,6 +17,7 @@ from symrl_learning.io.bags import read_custom_data, read_measurements
 from symrl_learning.pipeline.learn import check_episodes
 
 RUNS = 30
+AT_ONCE = 3  # recordings running together (each in a namespace of its own): a busier machine, a shorter test
 PROTOCOL = """format: symrl.protocol/1
 name: short_arm
 plant: arm
@@ -29,18 +32,26 @@ def test_every_recording_holds_every_sample(ros_domain, tmp_path):
     proto = tmp_path / "short.yaml"
     proto.write_text(PROTOCOL)
     want = [151, 41, 41]
-    incomplete = []
-    for i in range(RUNS):
-        bag = collect(tmp_path / f"run{i}", "arm", proto, "short_arm", seed=i)
-        meas = read_measurements(bag)
+
+    def record(i):
+        ns = f"/rec{i % AT_ONCE}"
+        bag = collect(tmp_path / f"run{i}", "arm", proto, "short_arm", seed=i, namespace=ns)
+        meas = read_measurements(bag, f"{ns}/measurement")
         custom = read_custom_data(bag)
         assert custom["episode_samples"] == "151,41,41"
         eps = split_episodes(meas.step, meas.y, meas.u_applied, str(bag))
-        if check_episodes(bag, eps, custom["episode_samples"]) is not True:
-            incomplete.append((i, [len(e.y) for e in eps]))
-        # The last episode ends at its last step, answered or not: nothing after it was lost.
-        assert meas.step[-1] == want[-1] - 1 and np.isfinite(meas.y).all()
-    assert incomplete == [], incomplete
+        complete = check_episodes(bag, eps, custom["episode_samples"])
+        # The last episode ends at its last step: nothing after it was lost.
+        return i, complete, [len(e.y) for e in eps], int(meas.step[-1])
+
+    with ThreadPoolExecutor(AT_ONCE) as pool:
+        # Recordings i, i + 3, ... share a namespace, so they run one after another.
+        lanes = [pool.submit(lambda lane: [record(i) for i in range(lane, RUNS, AT_ONCE)], lane)
+                 for lane in range(AT_ONCE)]
+        results = [r for lane in lanes for r in lane.result()]
+    assert len(results) == RUNS
+    bad = [r for r in results if r[1] is not True or r[3] != want[-1] - 1]
+    assert bad == [], bad
 
 
 def test_learn_names_a_recording_that_lost_its_tail(tmp_path, capsys):

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 import yaml
-from symrl_common.processes import NodeGroup, executable, ros_args
 
+from symrl_common.processes import NodeGroup, executable, ros_args
 from symrl_learning.io.bags import read_custom_data, read_measurements
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -14,7 +14,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from symrl_common.processes import NodeDied, NodeGroup, executable, ros_args
-
 from symrl_learning.io.excitation_protocol import Protocol, load_protocol
 
 
@@ -26,17 +25,21 @@ def episode_samples(protocol: Protocol) -> str:
     return ",".join(str(ep.steps + 1) for ep in protocol.episodes)
 
 
-def collect(out: Path, plant: str, protocol: Path, protocol_name: str, seed: int, timeout_s: float = 900) -> Path:
-    """Run ``protocol`` on plant_sim and record it to ``out/bag``; the bag's path."""
+def collect(out: Path, plant: str, protocol: Path, protocol_name: str, seed: int, timeout_s: float = 900,
+            namespace: str = "") -> Path:
+    """Run ``protocol`` on plant_sim (in ``namespace``) and record it to ``out/bag``; the bag's path."""
     bag = Path(out) / "bag"
     expected = episode_samples(load_protocol(protocol, seed))
     custom = [f"plant={plant}", f"protocol={protocol_name}"] + ([f"episode_samples={expected}"] if expected else [])
+    ns = ["-r", f"__ns:={namespace}"] if namespace else []
     with NodeGroup(Path(out) / "logs" / "collect") as group:
-        group.start("recorder", [executable("symrl_learning", "recorder"), *ros_args(output=str(bag), custom_data=custom)])
+        group.start("recorder", [executable("symrl_learning", "recorder"), *ros_args(output=str(bag), custom_data=custom),
+                                 *ns])
         group.start("plant_sim", [executable("symrl_plants", "plant_sim"),
-                                  *ros_args(plant=plant, mode="lockstep", wait_for_subscribers=2, lockstep_timeout=5.0)])
+                                  *ros_args(plant=plant, mode="lockstep", wait_for_subscribers=2, lockstep_timeout=5.0),
+                                  *ns])
         exc = group.start("excitation", [executable("symrl_learning", "excitation"),
-                                         *ros_args(protocol=str(protocol), mode="lockstep", seed=seed)],
+                                         *ros_args(protocol=str(protocol), mode="lockstep", seed=seed), *ns],
                           expect_exit=True)
         rc = group.wait(exc, timeout_s=timeout_s)
         if rc != 0:

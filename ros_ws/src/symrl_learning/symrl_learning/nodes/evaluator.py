@@ -29,11 +29,11 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from rclpy.node import Node
-from symrl_common.processes import NodeGroup, executable, ros_args
-from symrl_common.qos import COMMAND_QOS
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
 
+from symrl_common.processes import NodeGroup, executable, ros_args
+from symrl_common.qos import COMMAND_QOS
 from symrl_learning.core.rollout import Rollout
 
 

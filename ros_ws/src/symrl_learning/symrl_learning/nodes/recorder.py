@@ -8,7 +8,7 @@ Parameters:
                 advertised yet; measurement and command default to the
                 symrl_msgs types, any other topic's type comes from the graph
   custom_data   "key=value" entries for the bag's metadata (plant=arm, ...)
-  queue_depth   depth of the reliable KeepLast subscriptions (default 1000)
+  queue_depth   depth of the reliable KeepLast subscriptions (default 10000)
   flush_period  seconds between pushes of buffered messages to the file
 
 Known types are subscribed at start, so a lockstep plant waiting for
@@ -90,7 +90,7 @@ class Recorder(Node):
         topics = self.declare_parameter("topics", ["measurement", "command"]).value
         types = self.declare_parameter("types", Parameter.Type.STRING_ARRAY).value
         custom = self.declare_parameter("custom_data", Parameter.Type.STRING_ARRAY).value
-        depth = int(self.declare_parameter("queue_depth", 1000).value)
+        depth = int(self.declare_parameter("queue_depth", 10000).value)
         flush_period = float(self.declare_parameter("flush_period", 1.0).value)
         if not output:
             raise ValueError("parameter output (the bag directory to create) is required")
@@ -99,7 +99,7 @@ class Recorder(Node):
                 f"queue_depth must be >= 1 and flush_period > 0, got {depth}, {flush_period}"
             )
 
-        # A reliable, deep queue: at 1000 msg/s a 1 s stall of this node loses nothing.
+        # A reliable, deep queue: at 1000 msg/s a 10 s stall of this node loses nothing.
         self.qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE
         )

@@ -138,9 +138,11 @@ class DaskExecutor(InlineExecutor):
         futures = []
         finished = False
         try:
-            # Once per worker, not once per job: the training data, the model.
-            shared_refs = {k: self.client.scatter(v, broadcast=True, hash=False) for k, v in (shared or {}).items()}
-            futures = [self.client.submit(_call, fn, job, shared_refs, pure=False, retries=self.RETRIES)
+            # Once per worker, not once per job: the training data, the model. As one object: a
+            # dict given to scatter would become one Dask key per entry, named by the entry
+            # ('n_climbs', ...), which the next map's scatter would then overwrite.
+            (shared_ref,) = self.client.scatter([shared or {}], broadcast=True, hash=False)
+            futures = [self.client.submit(_call, fn, job, shared_ref, pure=False, retries=self.RETRIES)
                        for job in jobs]
             for future in dask_completed(futures, loop=self.client.loop):
                 yield future.result()
