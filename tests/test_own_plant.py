@@ -84,10 +84,12 @@ def learnt(plant):
 
 
 def test_the_recording_of_a_plant_of_ones_own(learnt):
-    _, bag = learnt
+    tmp, bag = learnt
     meas = read_measurements(bag)
     assert meas.names == ("theta",) and read_custom_data(bag)["plant"] == "my_pendulum"
     assert len(meas) >= 401 + 301 + 4 * 41
+    summary = (tmp / "learn" / "report" / "summary.md").read_text()
+    assert "paper" not in summary.lower()  # the paper's figures only beside the paper's plants
 
 
 def test_evaluate_attached_to_the_running_plant_reaches_the_reference(learnt):

@@ -26,6 +26,7 @@ setup(
             "policy = symrl_learning.nodes.policy:main",
             "evaluate = symrl_learning.cli.evaluate:main",
             "recorder = symrl_learning.nodes.recorder:main",
+            "recover = symrl_learning.cli.recover:main",
         ],
     },
 )

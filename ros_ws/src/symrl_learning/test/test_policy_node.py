@@ -242,3 +242,29 @@ def test_a_delayed_policy_decides_at_the_predicted_regressor(rclpy_context, spin
     path.write_text(json.dumps(doc))
     with pytest.raises(ArtifactError, match="input_delay"):
         PolicyNode(context=rclpy_context, parameter_overrides=[Parameter("policy", value=str(path))])
+
+
+def test_exploration_is_off_by_default_and_marked_when_on(rclpy_context, spin_until, tmp_path):
+    path = write_policy(tmp_path / "policy.json")
+    node = PolicyNode(context=rclpy_context, parameter_overrides=[
+        Parameter("policy", value=str(path)), Parameter("exploration", value=0.5), Parameter("exploration_seed", value=3)])
+    rig = Rig(rclpy_context)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    ex.add_node(rig)
+    assert spin_until(ex, lambda: node.pub.get_subscription_count() > 0 and rig.pub.get_subscription_count() > 0, 10)
+    for k in range(60):
+        rig.send(k, 0.3 + 0.001 * k, rig.cmds[-1].u if rig.cmds else 0.0)
+        assert spin_until(ex, lambda: len(rig.cmds) > k, 5.0)
+    sources = [c.source for c in rig.cmds]
+    explored = [c for c in rig.cmds if c.source == "exploration"]
+    assert set(sources) == {"policy", "exploration"} and 15 <= len(explored) <= 45  # about half of 59 decisions
+    assert all(c.u in range(-5, 6) and c.action_index == list(range(-5, 6)).index(int(c.u)) for c in explored)
+    assert node.counts["explored"] == len(explored)
+    ex.shutdown()
+    plain = PolicyNode(context=rclpy_context, parameter_overrides=[Parameter("policy", value=str(path))])
+    assert plain.exploration == 0.0
+    plain.destroy_node()
+    with pytest.raises(ValueError, match="exploration must be in"):
+        PolicyNode(context=rclpy_context, parameter_overrides=[Parameter("policy", value=str(path)),
+                                                               Parameter("exploration", value=1.5)])

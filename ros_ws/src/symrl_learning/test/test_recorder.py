@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -151,7 +152,8 @@ def test_sigkill_leaves_an_incomplete_bag_with_the_flushed_messages(
     bag = tmp_path / "bag"
     plant = start(installed_exe("symrl_plants", "plant_sim"), "plant:=hopper")
     recorder = start(
-        installed_exe("symrl_learning", "recorder"), f"output:={bag}", "flush_period:=0.2"
+        installed_exe("symrl_learning", "recorder"), f"output:={bag}", "flush_period:=0.2",
+        "custom_data:=[plant=hopper]",
     )
     listener = Listener(rclpy_context)
     executor = SingleThreadedExecutor(context=rclpy_context)
@@ -181,6 +183,25 @@ def test_sigkill_leaves_an_incomplete_bag_with_the_flushed_messages(
             pass
     assert len(steps) >= 300  # ~1 s at 500 Hz; the last <= 0.2 s may be missing
     assert np.all(np.diff(steps) == 1)
+    # recover: the same messages, as a complete bag with the custom data; the original untouched.
+    res = subprocess.run([installed_exe("symrl_learning", "recover"), str(bag), "--out", str(tmp_path / "fixed")],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    fixed = bag_io.read_measurements(tmp_path / "fixed")
+    assert fixed.step.tolist() == steps
+    custom = bag_io.read_custom_data(tmp_path / "fixed")
+    assert custom["plant"] == "hopper" and custom["recovered_messages"] == str(len(steps))
+    assert not (bag / "metadata.yaml").exists()
+    again = subprocess.run([installed_exe("symrl_learning", "recover"), str(tmp_path / "fixed"), "--out",
+                            str(tmp_path / "again")], capture_output=True, text=True, timeout=60)
+    assert again.returncode == 2 and "not an incomplete bag" in again.stderr
+    # learn takes the incomplete bag as it is, recovering it with a warning that names the count.
+    cfg = Path(__file__).resolve().parents[1] / "config" / "learn_hopper.yaml"
+    learnt = subprocess.run([installed_exe("symrl_learning", "learn"), str(bag), "--config", str(cfg), "--preset", "tiny",
+                             "--jobs", "1", "--out", str(tmp_path / "learn")], capture_output=True, text=True,
+                            timeout=300)
+    assert learnt.returncode == 0, learnt.stderr[-2000:]
+    assert f"is incomplete (its recorder did not close it): recovered {len(steps)} messages" in learnt.stderr
 
 
 def test_lockstep_plant_waits_for_the_recorder(rclpy_context, spin_until, installed_exe, tmp_path):

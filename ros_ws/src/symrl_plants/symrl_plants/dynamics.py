@@ -15,6 +15,7 @@ input-output and a learner must never see the hidden velocities.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -52,6 +53,11 @@ class Plant:
     its default state, its physical parameters.
     """
 
+    # The physical parameters a user may change (plant_sim's ``physics``, evaluate's
+    # --physics), with the ones that must be > 0 and the ones that must be >= 0.
+    POSITIVE: ClassVar[tuple[str, ...]] = ()
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ()
+
     name: str
     ts: float
     output_names: tuple[str, ...]
@@ -71,6 +77,15 @@ class Plant:
         if len(self.output_names) != len(self.output_index):
             raise ValueError(f"{self.name}: {len(self.output_names)} output names for "
                              f"{len(self.output_index)} measured states")
+        for key in self.POSITIVE + self.NONNEGATIVE:
+            v = getattr(self, key)
+            if not np.isfinite(v) or v < 0 or (v == 0 and key in self.POSITIVE):
+                bound = "> 0" if key in self.POSITIVE else ">= 0"
+                raise ValueError(f"{self.name}: parameter {key} must be finite and {bound}, got {v!r}")
+
+    def physics(self) -> dict[str, float]:
+        """The physical parameters and their values (what the overrides may change)."""
+        return {k: float(getattr(self, k)) for k in self.POSITIVE + self.NONNEGATIVE}
 
     def saturate(self, u: float) -> float:
         """The input actually applied: clipped to [u_min, u_max]."""
@@ -121,6 +136,8 @@ class Plant:
 class ArmPlant(Plant):
     """1-DOF robot arm, eq. (14), with the paper's parameters (section III-B)."""
 
+    POSITIVE: ClassVar[tuple[str, ...]] = ("J", "R", "g", "m", "l", "K")
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("b", "c")
     state_names: tuple[str, ...] = ("alpha", "alpha_dot")
     output_index: tuple[int, ...] = (0,)
     default_state: tuple[float, ...] = (0.0, 0.0)
@@ -153,6 +170,8 @@ class HopperPlant(Plant):
     alone is damped by b. kappa = kappa_nominal + u.
     """
 
+    POSITIVE: ClassVar[tuple[str, ...]] = ("g", "m1", "m2", "L0", "kappa_nominal")
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("b",)
     state_names: tuple[str, ...] = ("y1", "v1", "y2", "v2")
     output_index: tuple[int, ...] = (0, 2)
     default_state: tuple[float, ...] = (1.2, 0.0, 0.2, 0.0)

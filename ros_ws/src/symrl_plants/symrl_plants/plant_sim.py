@@ -14,6 +14,9 @@ Parameters:
   wait_for_subscribers  lockstep: measurement subscribers to wait for before
                    step 0, so that a recorder misses nothing
   publish_clock    publish /clock (sim time), for nodes on use_sim_time
+  physics          physical parameters changed from the paper's, "key=value"
+                   entries, e.g. "[m=0.066]" for an arm with 20 % more mass;
+                   an unknown key or a value out of range is refused (exit 2)
 
 The physics lives in symrl_plants.dynamics; this node only adapts it to ROS.
 Run as an executable, the command subscription is served on the main thread
@@ -36,7 +39,7 @@ from symrl_msgs.srv import Reset
 from symrl_common import control_path, node_main
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_PUB_QOS
 from symrl_plants.dynamics import Plant
-from symrl_plants.specs import make_plant
+from symrl_plants.specs import make_plant, parse_physics
 
 MODES = ("realtime", "lockstep")
 
@@ -56,12 +59,15 @@ class PlantSim(Node):
         self.lockstep_timeout = float(self.declare_parameter("lockstep_timeout", 1.0).value)
         self.wait_for_subscribers = int(self.declare_parameter("wait_for_subscribers", 1).value)
         self.publish_clock = bool(self.declare_parameter("publish_clock", False).value)
+        physics = list(self.declare_parameter("physics", [""]).value)
 
         if self.mode not in MODES:
             raise ValueError(f"parameter mode: {self.mode!r} is not one of {MODES}")
         if self.lockstep_timeout <= 0.0:
             raise ValueError(f"parameter lockstep_timeout must be > 0, got {self.lockstep_timeout}")
         overrides = {"substeps": substeps} if substeps > 0 else {}
+        # [""] stands for "none" (ROS cannot type an empty array default).
+        overrides.update(parse_physics(plant_name, [p for p in physics if p]))
         self.plant: Plant = make_plant(plant_name, **overrides)
         # The parameter default [0.0] stands for "empty" (ROS cannot type an
         # empty array default); a one-entry vector fits no plant.
@@ -91,9 +97,11 @@ class PlantSim(Node):
             self.timeout_timer = self.create_timer(self.lockstep_timeout, self.on_lockstep_timeout)
             self.timeout_timer.cancel()
             self.start_timer = self.create_timer(0.01, self.on_lockstep_start_check)
+        changed = {k: v for k, v in overrides.items() if k != "substeps"}
         self.get_logger().info(
             f"{self.plant.name} in {self.mode} mode, Ts {self.plant.ts} s, "
-            f"{self.plant.substeps} RK4 sub-steps, outputs {list(self.plant.output_names)}"
+            f"{self.plant.substeps} RK4 sub-steps, outputs {list(self.plant.output_names)}, physics "
+            + ", ".join(f"{k}={v:g}{' (changed)' if k in changed else ''}" for k, v in self.plant.physics().items())
         )
 
     # --- episode state -------------------------------------------------

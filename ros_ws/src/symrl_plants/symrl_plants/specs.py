@@ -89,6 +89,28 @@ def spec_of(name: str) -> PlantSpec | None:
     return SPECS.get(name)
 
 
+def parse_physics(name: str, entries) -> dict[str, float]:
+    """Physical parameter overrides from "key=value" entries (plant_sim's ``physics``, evaluate's
+    --physics): ValueError naming an unknown key, a value that is not a number, or one out of range."""
+    spec = SPECS.get(name)
+    if spec is None or spec.model is None:
+        raise ValueError(f"plant {name!r} has no simulation model, so no physical parameters")
+    known = spec.simulator().physics()
+    out = {}
+    for entry in entries or ():
+        key, sep, text = str(entry).partition("=")
+        key = key.strip()
+        if not sep or key not in known:
+            raise ValueError(f"physics: {entry!r} is not key=value with a parameter of the {name} "
+                             f"({', '.join(f'{k}={v:g}' for k, v in known.items())})")
+        try:
+            out[key] = float(text)
+        except ValueError:
+            raise ValueError(f"physics: {key}: {text!r} is not a number") from None
+    spec.simulator(**out)  # range checks, with the parameter's name
+    return out
+
+
 def make_plant(name: str, **overrides) -> Plant:
     """The simulation model of a plant by name, with optional parameter overrides."""
     spec = SPECS.get(name)

@@ -144,3 +144,22 @@ def test_realtime_publishes_at_ts(rclpy_context, spin_until, installed_exe, plan
     assert p50 == pytest.approx(ts, rel=0.05)
     assert p99 < ts + 0.030
     executor.shutdown()
+
+
+def test_physics_overrides_change_the_plant_and_bad_ones_are_refused(rclpy_context, spin_until, installed_exe):
+    """A plant that differs from the paper's: -p "physics:=[m=0.066]" (20 % more mass)."""
+    heavy = make_plant("arm", m=0.066)
+    sim = make_sim(rclpy_context, plant="arm", mode="lockstep", physics=["m=0.066"], initial_state=[1.0, 0.0])
+    assert sim.plant.m == 0.066 and sim.plant.physics()["m"] == 0.066
+    ctl = Controller(rclpy_context, [1.0, 1.0, 1.0])
+    executor = graph(rclpy_context, sim, ctl)
+    assert spin_until(executor, lambda: len(ctl.received) >= 4, 10.0)
+    got = [m.y[0] for m in ctl.received[:4]]
+    np.testing.assert_array_equal(got, heavy.simulate([1.0, 0.0], [1.0, 1.0, 1.0])[:, 0])
+    assert got != list(make_plant("arm").simulate([1.0, 0.0], [1.0, 1.0, 1.0])[:, 0])
+    executor.shutdown()
+    for entry, why in (("mass=1", "is not key=value with a parameter of the arm"), ("m=-0.1", "m must be finite and > 0"),
+                       ("c=x", "'x' is not a number")):
+        res = subprocess.run([installed_exe("symrl_plants", "plant_sim"), "--ros-args", "-p", f"physics:=['{entry}']"],
+                             capture_output=True, text=True, timeout=30)
+        assert res.returncode == 2 and why in res.stderr, (entry, res.stderr)

@@ -2,7 +2,7 @@
 
     evaluate POLICY [--plant arm] [--engine pure|ros] [--mode lockstep|realtime]
              [--duration 10] [--tolerance 0.1] [--refine] [--out DIR]
-             [--attach [--namespace NS] [--starts JSON | --free N [--rest-s 5]]]
+             [--physics KEY=VALUE ...] [--attach [--namespace NS] [--starts JSON | --free N [--rest-s 5]]]
 
 Engines:
   pure  the policy on the plant's simulation model in this process (fast);
@@ -10,6 +10,10 @@ Engines:
         processes, on plant_sim (started too), or with --attach on a plant
         that is already running (a node of your own, the pendulum driver):
         its measurement, command and reset, in --namespace.
+
+--physics m=0.066 changes a physical parameter of the simulated plant (both
+engines; plant_sim gets it as its ``physics`` parameter): a policy judged on a
+plant that differs from the one it was learnt on.
 
 Starts: the plant spec's (the paper's), or --starts '[[0.5, 0.0], ...]' (the
 states the plant's reset service takes). A rig that cannot be reset: --free N
@@ -40,7 +44,7 @@ from symrl_learning.io.policy_file import check_policy_fits, load_policy
 from symrl_learning.pipeline.evaluation import evaluate_starts, judge
 from symrl_learning.report.plots import plot_runs
 from symrl_learning.report.summary import results_table
-from symrl_plants.specs import spec_of
+from symrl_plants.specs import parse_physics, spec_of
 
 
 class EvaluateError(ValueError):
@@ -57,7 +61,7 @@ class PlantInfo:
 
 def evaluate(policy_path, plant_name=None, engine="pure", mode="lockstep", duration_s=None, tolerance=0.1,
              reach_within_s=5.0, refine=False, out=None, starts=None, attach=False, namespace="", free_runs=0,
-             rest_s=5.0):
+             rest_s=5.0, physics=()):
     """(results, rollout, out dir, plant name); see the module's docstring."""
     loaded = load_policy(policy_path)
     plant_name = plant_name or loaded.plant
@@ -69,7 +73,11 @@ def evaluate(policy_path, plant_name=None, engine="pure", mode="lockstep", durat
         raise EvaluateError(f"plant {plant_name!r} has no simulation model in symrl_plants, so there is "
                             "nothing to evaluate the policy on here; run it on the plant itself with "
                             "--engine ros --attach")
-    plant = spec.simulator() if spec is not None and spec.model is not None else PlantInfo(plant_name, loaded.ts)
+    if physics and (attach or spec is None or spec.model is None):
+        raise EvaluateError("--physics changes a simulated plant; an attached plant has its own")
+    overrides = parse_physics(plant_name, physics) if physics else {}
+    plant = (spec.simulator(**overrides) if spec is not None and spec.model is not None
+             else PlantInfo(plant_name, loaded.ts))
     if starts is None and not free_runs:
         if spec is None or not spec.starts:
             raise EvaluateError(f"plant {plant_name!r} has no default starts: give --starts (states for its "
@@ -87,7 +95,8 @@ def evaluate(policy_path, plant_name=None, engine="pure", mode="lockstep", durat
         from symrl_learning.nodes.evaluator import run_on_ros  # rclpy only for this engine
 
         run, bag = run_on_ros(loaded, plant.name, plant.ts, starts, n_steps, out, mode=mode, attach=attach,
-                              namespace=namespace, free_runs=free_runs, rest_s=rest_s, refine=refine)
+                              namespace=namespace, free_runs=free_runs, rest_s=rest_s, refine=refine,
+                              physics=list(physics))
         if free_runs:  # each free run starts where the plant rested: that sample is its start
             starts = [list(map(float, run.y[i, 0])) for i in range(len(run))]
         results = judge(plant, loaded.policy, starts, run, tolerance, reach_within_s)
@@ -99,7 +108,7 @@ def evaluate(policy_path, plant_name=None, engine="pure", mode="lockstep", durat
                   title=f"{plant.name}, {engine} engine: policy {Path(loaded.path).name}")
     doc = {"policy": loaded.path, "sha256": loaded.sha256, "plant": plant.name, "engine": engine,
            "mode": mode if engine == "ros" and not attach else None, "attach": attach, "namespace": namespace,
-           "free_runs": free_runs, "duration_s": duration_s, "tolerance": tolerance,
+           "free_runs": free_runs, "physics": overrides, "duration_s": duration_s, "tolerance": tolerance,
            "refine": refine, "bag": str(bag) if bag else None, "results": [r.to_dict() for r in results],
            "trajectories": [{"y": run.y[i].tolist(), "u": run.u[i].tolist()} for i in range(len(run))]}
     write_json_atomic(out / "results.json", doc)
@@ -132,6 +141,8 @@ def main(argv=None):
     ap.add_argument("--starts", type=_starts, help="start states for the plant's reset service, as JSON")
     ap.add_argument("--free", type=int, default=0, metavar="N", help="N free runs instead of resets (a rig)")
     ap.add_argument("--rest-s", type=float, default=5.0, help="--free: seconds of safe input before each run")
+    ap.add_argument("--physics", action="append", default=[], metavar="KEY=VALUE",
+                    help="a physical parameter of the simulated plant (repeatable), e.g. m=0.066")
     args = ap.parse_args(argv)
     if args.free and args.starts:
         ap.error("--free and --starts exclude each other: a free run starts where the plant rests")
@@ -140,8 +151,9 @@ def main(argv=None):
     try:
         results, _, out, plant = evaluate(args.policy, args.plant, args.engine, args.mode, args.duration,
                                           args.tolerance, args.reach_within, args.refine, args.out, args.starts,
-                                          args.attach, args.namespace, args.free, args.rest_s)
-    except (ArtifactError, EvaluateError, FileExistsError, FileNotFoundError, TimeoutError, RuntimeError) as err:
+                                          args.attach, args.namespace, args.free, args.rest_s, args.physics)
+    except (ArtifactError, EvaluateError, ValueError, FileExistsError, FileNotFoundError, TimeoutError,
+            RuntimeError) as err:
         print(f"evaluate: error: {err}", file=sys.stderr)
         return 2
     print(results_table(results, plant))

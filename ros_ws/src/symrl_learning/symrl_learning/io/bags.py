@@ -13,6 +13,14 @@ Reading (used by the learner): ``read_measurements``, ``read_commands`` and
 ``symrl_msgs`` is needed. Every error is a ``BagError`` naming the bag (and
 the topic where there is one).
 
+Recovery (``recover_bag``, the ``recover`` command; ``ros2 bag reindex`` does
+the like for rosbag2): a bag whose recorder was killed (SIGKILL, a power cut)
+has no ``metadata.yaml`` and no MCAP summary, but every chunk flushed before
+the end is on disk. It is read as a stream up to its last complete record and
+written again as a complete bag. The custom data survives: the writer keeps a
+copy of it beside the MCAP file from the start (``custom_data.yaml``), since
+rosbag2 writes it only into ``metadata.yaml``, at the end.
+
 Pure module: no rclpy, no generated messages.
 """
 
@@ -20,6 +28,7 @@ from __future__ import annotations
 
 import os
 import re
+import struct
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -195,6 +204,15 @@ def check_new_output(path: Path) -> None:
         raise BagError(f"bag {path}: cannot create it: {parent} is not writable")
 
 
+CUSTOM_DATA_FILE = "custom_data.yaml"
+
+
+def _write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
 class BagWriter:
     """A new rosbag2 v9 MCAP bag, written message by message.
 
@@ -210,6 +228,9 @@ class BagWriter:
         for key, value in (custom_data or {}).items():
             self.set_custom_data(key, value)
         self._guard("create", self._writer.open)
+        # What recover_bag needs if this bag is never closed (metadata.yaml holds it otherwise).
+        self._guard("create", _write_text, self.path / CUSTOM_DATA_FILE,
+                    yaml.safe_dump(dict(custom_data or {}), sort_keys=True))
         self._connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
         self.closed = False
@@ -469,3 +490,61 @@ def read_metadata(bag) -> dict:
 def read_custom_data(bag) -> dict[str, str]:
     """The bag's ``custom_data`` (e.g. plant, protocol); {} when it has none."""
     return dict(read_metadata(bag).get("custom_data") or {})
+
+
+# --- recovery -----------------------------------------------------------------
+
+
+def is_incomplete(bag) -> bool:
+    """A bag directory whose recorder did not close it: an .mcap file, no metadata.yaml."""
+    path = Path(bag)
+    return path.is_dir() and not (path / "metadata.yaml").exists() and any(path.glob("*.mcap"))
+
+
+def recover_bag(src, dst) -> dict[str, int]:
+    """Rewrite a bag its recorder did not close as a complete bag at ``dst``; messages per topic.
+
+    Reads ``src``'s MCAP file as a stream and keeps every record up to the last
+    complete one (a chunk cut short is dropped whole: what arrived after the last
+    flush). The new bag's custom_data is the old one's plus ``recovered_from``
+    and ``recovered_messages``. ``src`` is left as it was.
+    """
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    src, dst = Path(src), Path(dst)
+    files = sorted(src.glob("*.mcap")) if src.is_dir() else []
+    if len(files) != 1:
+        raise BagError(f"bag {src}: expected one .mcap file to recover, found {len(files)}")
+    schemas, channels, messages = {}, {}, []
+    try:
+        with open(files[0], "rb") as stream:
+            try:
+                for record in StreamReader(stream).records:
+                    if isinstance(record, Schema):
+                        schemas[record.id] = record
+                    elif isinstance(record, Channel):
+                        channels[record.id] = record
+                    elif isinstance(record, Message):
+                        messages.append(record)
+            except (McapError, EOFError, ValueError, struct.error):
+                pass  # the file stops in the middle of a record: keep what came before
+    except OSError as err:
+        raise BagError(f"bag {src}: cannot read {files[0].name}: {err}") from None
+    custom = {}
+    if (src / CUSTOM_DATA_FILE).is_file():
+        custom = {str(k): str(v) for k, v in (yaml.safe_load((src / CUSTOM_DATA_FILE).read_text()) or {}).items()}
+    custom.update(recovered_from=str(src), recovered_messages=str(len(messages)))
+    with BagWriter(dst, custom) as bag:
+        for channel in channels.values():
+            schema = schemas.get(channel.schema_id)
+            if schema is None:
+                continue
+            bag.add_topic(channel.topic, schema.name, msgdef=schema.data.decode("utf-8"))
+        for msg in messages:
+            channel = channels.get(msg.channel_id)
+            if channel is not None and bag.has_topic(channel.topic):
+                bag.write(channel.topic, msg.log_time, msg.data)
+        counts = dict(bag.counts)
+    return counts

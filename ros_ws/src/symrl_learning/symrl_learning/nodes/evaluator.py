@@ -113,7 +113,7 @@ class Evaluator(Node):
 
 def run_on_ros(loaded, plant_name: str, ts: float, starts, n_steps: int, out: Path, *, mode: str = "lockstep",
                attach: bool = False, namespace: str = "", free_runs: int = 0, rest_s: float = 5.0,
-               refine: bool = False) -> tuple[Rollout, Path]:
+               refine: bool = False, physics=()) -> tuple[Rollout, Path]:
     """Closed loop over ROS from each start (or ``free_runs`` free runs); the runs and the bag."""
     bag = out / "bag"
     if bag.exists():
@@ -131,7 +131,7 @@ def run_on_ros(loaded, plant_name: str, ts: float, starts, n_steps: int, out: Pa
         if not attach:
             group.start("plant_sim", [executable("symrl_plants", "plant_sim"),
                                       *ros_args(plant=plant_name, mode=mode, wait_for_subscribers=3,
-                                                lockstep_timeout=2.0)])
+                                                lockstep_timeout=2.0, physics=list(physics) or [""])])
         rclpy.init()
         node = Evaluator(namespace)
         ys, us = [], []

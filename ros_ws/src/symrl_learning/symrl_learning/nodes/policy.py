@@ -12,6 +12,11 @@ Parameters:
                 the plant's input limits, is refused.
   safe_input    the input sent when the policy cannot act (default 0)
   refine        continuous refinement between neighbouring actions (off)
+  exploration   epsilon: the share of decisions replaced by an action drawn
+                uniformly from the action set (0, off: the policy's own only);
+                such commands say so in Command.source ("exploration"), so a
+                bag tells which commands were the policy's
+  exploration_seed  seed of those draws (0)
   diagnostics_period  seconds between /diagnostics messages (1.0)
 
 Service ``load_policy`` (symrl_msgs/srv/LoadPolicy) swaps the policy between two
@@ -50,11 +55,15 @@ class PolicyNode(Node):
         self.plant = self.declare_parameter("plant", "").value
         self.safe_input = float(self.declare_parameter("safe_input", 0.0).value)
         self.refine = bool(self.declare_parameter("refine", False).value)
+        self.exploration = float(self.declare_parameter("exploration", 0.0).value)
+        self.rng = np.random.default_rng(int(self.declare_parameter("exploration_seed", 0).value))
         period = float(self.declare_parameter("diagnostics_period", 1.0).value)
         if not path:
             raise ValueError("parameter 'policy' (path of a policy.json) is required")
         if not math.isfinite(self.safe_input):
             raise ValueError(f"parameter safe_input must be finite, got {self.safe_input}")
+        if not 0.0 <= self.exploration <= 1.0:
+            raise ValueError(f"parameter exploration must be in [0, 1], got {self.exploration}")
         # The control path (on_measurement) runs on the main thread, the rest on an
         # executor thread (control_path.py); this lock keeps them apart.
         self.lock = threading.Lock()
@@ -62,7 +71,8 @@ class PolicyNode(Node):
 
         self.names: tuple[str, ...] | None = None
         self.compute_s: deque = deque(maxlen=2000)
-        self.counts = dict(steps=0, deadline_misses=0, refused_nonfinite=0, refused_names=0, safe_inputs=0)
+        self.counts = dict(steps=0, deadline_misses=0, refused_nonfinite=0, refused_names=0, safe_inputs=0,
+                           explored=0)
         self.last_value = float("nan")
 
         self.pub = self.create_publisher(Command, "command", COMMAND_QOS)
@@ -111,10 +121,18 @@ class PolicyNode(Node):
             self.counts["safe_inputs"] += 1
         else:
             self.last_value = float(d.value[0])
+            if self.exploration and self.rng.random() < self.exploration:
+                j = int(self.rng.integers(len(self.loaded.policy.actions)))
+                u = float(self.loaded.policy.actions[j])
+                if self.window.input_delay:
+                    self.window.pending[:, -1] = u  # what is on the way is what was sent
+                self.counts["explored"] += 1
+                self.answer(msg.step, u, j, t0, source="exploration")
+                return
         self.answer(msg.step, d.u[0], d.action_index[0], t0)
 
-    def answer(self, step: int, u: float, action_index: int, t0: float) -> None:
-        cmd = Command(step=step, u=float(u), action_index=int(action_index), source="policy")
+    def answer(self, step: int, u: float, action_index: int, t0: float, source: str = "policy") -> None:
+        cmd = Command(step=step, u=float(u), action_index=int(action_index), source=source)
         cmd.header.stamp = self.get_clock().now().to_msg()
         self.pub.publish(cmd)
         dt = time.perf_counter() - t0

@@ -31,7 +31,7 @@ from symrl_learning.core.model import SymbolicModel, free_run
 from symrl_learning.core.narx import NarxData, build_dataset, split_episodes
 from symrl_learning.core.policy import Greedy
 from symrl_learning.core.rollout import ModelPlant, rollout
-from symrl_learning.io.bags import read_custom_data, read_measurements
+from symrl_learning.io.bags import is_incomplete, read_custom_data, read_measurements, recover_bag
 from symrl_learning.io.jsonfile import write_json_atomic, write_text_atomic
 from symrl_learning.io.learn_config import LearnConfig, model_rows, value_rows
 from symrl_learning.io.model_file import save_model
@@ -62,12 +62,23 @@ def stage_seed(seed: int, stage: int) -> int:
 
 
 # --- 1. data ------------------------------------------------------------
-def load_data(bags, cfg: LearnConfig) -> tuple[NarxData, list[dict], dict]:
-    """The NARX rows of the bags, the model.domain rules applied (then ``subsample``); per-bag info; what the rules left out."""
+def load_data(bags, cfg: LearnConfig, workdir: Path) -> tuple[NarxData, list[dict], dict]:
+    """The NARX rows of the bags, the model.domain rules applied (then ``subsample``); per-bag info; what the rules left out.
+
+    A bag its recorder did not close (killed, a power cut) is recovered into
+    ``workdir`` up to its last flush (io.bags.recover_bag), with a warning.
+    """
     episodes, info = [], []
-    for bag in bags:
-        meas = read_measurements(bag, cfg.topic)
-        custom = read_custom_data(bag)
+    for i, bag in enumerate(bags):
+        source, recovered = bag, None
+        if is_incomplete(bag):
+            source = Path(workdir) / f"recovered_{i}"
+            recovered = recover_bag(bag, source)
+            log(f"WARNING: {bag} is incomplete (its recorder did not close it): recovered "
+                f"{sum(recovered.values())} messages up to its last flush ({recovered}); "
+                "`recover BAG --out NEW` writes it as a complete bag")
+        meas = read_measurements(source, cfg.topic)
+        custom = {k: v for k, v in read_custom_data(source).items() if not k.startswith("recovered_")}
         if tuple(meas.names) != cfg.layout.outputs:
             raise LearnError(
                 f"{bag} {cfg.topic}: outputs {list(meas.names)} do not fit the config's layout "
@@ -78,7 +89,8 @@ def load_data(bags, cfg: LearnConfig) -> tuple[NarxData, list[dict], dict]:
         eps = split_episodes(meas.step, meas.y, meas.u_applied, f"{bag} {cfg.topic}")
         episodes += eps
         info.append({"bag": str(bag), "samples": len(meas), "episodes": len(eps), "custom_data": custom,
-                     "complete": check_episodes(bag, eps, custom.get("episode_samples"))})
+                     "complete": check_episodes(bag, eps, custom.get("episode_samples")) if recovered is None
+                     else False, "recovered_messages": recovered})
     data = build_dataset(episodes, cfg.layout, cfg.min_rows)
     keep, excluded = model_rows(cfg, data)
     if not keep.all():
@@ -199,7 +211,7 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None) -> di
         shutil.rmtree(partial)  # a previous interrupted run: start over
     partial.mkdir(parents=True)
 
-    data, data_info, excluded = load_data(bags, cfg)
+    data, data_info, excluded = load_data(bags, cfg, partial)
     train, val = data.split(cfg.train_fraction, cfg.split_seed)
     log(f"{len(data)} NARX rows from {len(bags)} bag(s): {len(train)} train, {len(val)} validation")
 

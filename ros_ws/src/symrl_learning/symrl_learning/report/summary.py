@@ -38,7 +38,7 @@ def learn_summary(s: dict) -> str:
     d = s["data"]
     lines = [f"# {s['name']}: learning summary", "",
              f"Data: {d['rows']} NARX rows ({d['train']} train / {d['validation']} validation) from "
-             f"{len(d['bags'])} bag(s). Preset: {s['preset'] or 'paper settings'}. "
+             f"{len(d['bags'])} bag(s). Preset: {s['preset'] or 'none (the config as written)'}. "
              f"Wall time {fmt_duration(s['wall_time_s'])} with {s['jobs']} worker(s).", "",
              "## Process model (validation RMSE over runs)", ""]
     header = ["output", "best", "median", "runs"]
