@@ -26,6 +26,12 @@ COMMAND_QOS = QoSProfile(
 MEASUREMENT_PUB_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE
 )
+# A subscriber that must hear every sample (the recorder, evaluate): as deep as the
+# publisher's history, so a reader that falls behind a fast lockstep plant (a busy
+# machine) catches up instead of losing the oldest samples of its queue.
+MEASUREMENT_ALL_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE
+)
 MEASUREMENT_SUB_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE
 )

@@ -136,8 +136,8 @@ class Plant:
 class ArmPlant(Plant):
     """1-DOF robot arm, eq. (14), with the paper's parameters (section III-B)."""
 
-    POSITIVE: ClassVar[tuple[str, ...]] = ("J", "R", "g", "m", "l", "K")
-    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("b", "c")
+    POSITIVE: ClassVar[tuple[str, ...]] = ("J", "R", "m", "l", "K")
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("g", "b", "c")  # g = 0: an arm that turns in a horizontal plane
     state_names: tuple[str, ...] = ("alpha", "alpha_dot")
     output_index: tuple[int, ...] = (0,)
     default_state: tuple[float, ...] = (0.0, 0.0)

@@ -71,7 +71,7 @@ def test_arm_released_settles_down_losing_energy():
 def test_arm_held_voltage_reaches_steady_state_velocity():
     u = 5.0
     # Without gravity the balance K/R u = (b + K^2/R) w + c has one solution.
-    arm = make_plant("arm", m=0.0)
+    arm = make_plant("arm", g=0.0)  # (a horizontal arm; a mass must be > 0)
     w_ss = (arm.K / arm.R * u - arm.c) / (arm.b + arm.K**2 / arm.R)
     x = arm.simulate([0.0, 0.0], np.full(400, u))  # 20 s, 34 time constants
     assert x[-1, 1] == pytest.approx(w_ss, rel=1e-6)

@@ -33,7 +33,7 @@ from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
 
 from symrl_common.processes import NodeGroup, executable, ros_args
-from symrl_common.qos import COMMAND_QOS
+from symrl_common.qos import COMMAND_QOS, MEASUREMENT_ALL_QOS
 from symrl_learning.core.rollout import Rollout
 
 
@@ -45,7 +45,7 @@ class Evaluator(Node):
         self.mode = None  # None: not recording; "reset": from step 0; "free": from the policy's first answer
         self.resting = False
         self.policy_answered = False
-        self.create_subscription(Measurement, "measurement", self.on_measurement, 1000)
+        self.create_subscription(Measurement, "measurement", self.on_measurement, MEASUREMENT_ALL_QOS)
         self.create_subscription(Command, "command", self.on_command, 100)
         self.command_pub = self.create_publisher(Command, "command", COMMAND_QOS)
         self.reset_client = self.create_client(Reset, "reset")

@@ -34,6 +34,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from symrl_common.node_main import StopFlag
+from symrl_common.qos import MEASUREMENT_ALL_QOS
 from symrl_learning.io.bags import (
     COMMAND_TYPE,
     MEASUREMENT_TYPE,
@@ -90,7 +91,7 @@ class Recorder(Node):
         topics = self.declare_parameter("topics", ["measurement", "command"]).value
         types = self.declare_parameter("types", Parameter.Type.STRING_ARRAY).value
         custom = self.declare_parameter("custom_data", Parameter.Type.STRING_ARRAY).value
-        depth = int(self.declare_parameter("queue_depth", 10000).value)
+        depth = int(self.declare_parameter("queue_depth", MEASUREMENT_ALL_QOS.depth).value)
         flush_period = float(self.declare_parameter("flush_period", 1.0).value)
         if not output:
             raise ValueError("parameter output (the bag directory to create) is required")
