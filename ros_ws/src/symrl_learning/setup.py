@@ -27,6 +27,7 @@ setup(
             "evaluate = symrl_learning.cli.evaluate:main",
             "recorder = symrl_learning.nodes.recorder:main",
             "recover = symrl_learning.cli.recover:main",
+            "online = symrl_learning.nodes.online:main",
         ],
     },
 )

@@ -85,9 +85,15 @@ def offered_qos(profile):
 
 
 class Recorder(Node):
-    def __init__(self, **kwargs):
-        super().__init__("recorder", **kwargs)
-        output = self.declare_parameter("output", "").value
+    def __init__(self, node_name: str = "recorder", output=None, **kwargs):
+        """``output``: the bag to create; None: the ``output`` parameter; a callable: its answer,
+        asked once the node exists (a node built on the recorder declares its own parameters)."""
+        super().__init__(node_name, **kwargs)
+        if output is None:
+            output = self.declare_parameter("output", "").value
+        elif callable(output):
+            output = output()
+        output = str(output)
         topics = self.declare_parameter("topics", ["measurement", "command"]).value
         types = self.declare_parameter("types", Parameter.Type.STRING_ARRAY).value
         custom = self.declare_parameter("custom_data", Parameter.Type.STRING_ARRAY).value
@@ -121,11 +127,12 @@ class Recorder(Node):
         for msgtype in set(known.values()):  # fail before creating the bag
             message_class(msgtype)
             message_definition(msgtype)
-        self.bag = BagWriter(output, parse_pairs(custom, "custom_data"))
+        self.custom_data = parse_pairs(custom, "custom_data")
+        self.bag = BagWriter(output, self.custom_data)
         for topic, msgtype in known.items():
             self._subscribe(topic, msgtype)
         self.discovery_timer = self.create_timer(DISCOVERY_PERIOD_S, self.on_discovery)
-        self.flush_timer = self.create_timer(flush_period, self.bag.flush)
+        self.flush_timer = self.create_timer(flush_period, lambda: self.bag.flush())  # the bag of now (rotate)
         self.get_logger().info(f"recording {list(self.topics)} to {self.bag.path}")
 
     def _subscribe(self, topic: str, msgtype: str) -> None:
@@ -181,6 +188,16 @@ class Recorder(Node):
             stamp = info["received_timestamp"]
         self.bag.write(topic, stamp, raw)
         self.last_message_ns = time.monotonic_ns()
+
+    def rotate(self, output) -> BagWriter:
+        """Close the bag (complete, with its metadata) and go on in a new one; the closed bag is returned.
+
+        Between two messages: no message is lost or written twice (one executor thread)."""
+        closed = self.bag
+        new = BagWriter(output, self.custom_data)
+        closed.close()
+        self.bag = new
+        return closed
 
     def close(self) -> None:
         try:

@@ -95,6 +95,18 @@ class ExecutorError(RuntimeError):
     """The executor itself failed (a lost scheduler), not a job; the message says where."""
 
 
+# Dask's worker defaults cost our runs 26 % (1 worker) to 40 % (2) of wall time at the arm's demo
+# preset against the embedded engine (scripts/bench_scaleout.py): its statistical profiler samples
+# every thread's stack every 10 ms (the GIL, in code that is numpy calls on small arrays), and the
+# nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536, so glibc hands freed memory back at once
+# and takes it again on the next allocation. Our runs keep their memory flat without it. Workers
+# started by hand get the same with the environment in the README's cluster recipe.
+WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1},
+}
+
+
 class DaskExecutor(InlineExecutor):
     """The workers of a Dask cluster: ``tcp://HOST:PORT`` (a running scheduler) or ``local:N``."""
 
@@ -103,6 +115,7 @@ class DaskExecutor(InlineExecutor):
     def __init__(self, scheduler: str, connect_timeout_s: float = 10.0):
         import logging
 
+        import dask
         from distributed import Client, LocalCluster
 
         self.address = scheduler
@@ -112,8 +125,9 @@ class DaskExecutor(InlineExecutor):
                 n = int(scheduler.split(":", 1)[1])
                 if n < 1:
                     raise ValueError
-                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                            dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+                with dask.config.set(WORKER_CONFIG):
+                    self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
                 self.client = Client(self.cluster, set_as_default=False)
             else:
                 self.client = Client(scheduler, timeout=f"{connect_timeout_s}s", set_as_default=False)

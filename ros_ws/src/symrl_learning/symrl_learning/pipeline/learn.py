@@ -62,44 +62,58 @@ def stage_seed(seed: int, stage: int) -> int:
 
 
 # --- 1. data ------------------------------------------------------------
-def load_data(bags, cfg: LearnConfig, workdir: Path) -> tuple[NarxData, list[dict], dict]:
-    """The NARX rows of the bags, the model.domain rules applied (then ``subsample``); per-bag info; what the rules left out.
+def read_bag(bag, cfg: LearnConfig, workdir: Path, i: int = 0):
+    """The episodes of one bag (checked against the config), and what learn reports of it.
 
     A bag its recorder did not close (killed, a power cut) is recovered into
     ``workdir`` up to its last flush (io.bags.recover_bag), with a warning.
     """
-    episodes, info = [], []
-    for i, bag in enumerate(bags):
-        source, recovered = bag, None
-        if is_incomplete(bag):
-            source = Path(workdir) / f"recovered_{i}"
-            recovered = recover_bag(bag, source)
-            log(f"WARNING: {bag} is incomplete (its recorder did not close it): recovered "
-                f"{sum(recovered.values())} messages up to its last flush ({recovered}); "
-                "`recover BAG --out NEW` writes it as a complete bag")
-        meas = read_measurements(source, cfg.topic)
-        custom = {k: v for k, v in read_custom_data(source).items() if not k.startswith("recovered_")}
-        if tuple(meas.names) != cfg.layout.outputs:
-            raise LearnError(
-                f"{bag} {cfg.topic}: outputs {list(meas.names)} do not fit the config's layout "
-                f"{list(cfg.layout.outputs)} ({cfg.source})"
-            )
-        if custom.get("plant") and custom["plant"] != cfg.plant:
-            raise LearnError(f"{bag}: recorded from plant {custom['plant']!r}, the config is for {cfg.plant!r}")
-        eps = split_episodes(meas.step, meas.y, meas.u_applied, f"{bag} {cfg.topic}")
-        episodes += eps
-        info.append({"bag": str(bag), "samples": len(meas), "episodes": len(eps), "custom_data": custom,
-                     "complete": check_episodes(bag, eps, custom.get("episode_samples")) if recovered is None
-                     else False, "recovered_messages": recovered})
-    data = build_dataset(episodes, cfg.layout, cfg.min_rows)
+    source, recovered = bag, None
+    if is_incomplete(bag):
+        source = Path(workdir) / f"recovered_{i}"
+        recovered = recover_bag(bag, source)
+        log(f"WARNING: {bag} is incomplete (its recorder did not close it): recovered "
+            f"{sum(recovered.values())} messages up to its last flush ({recovered}); "
+            "`recover BAG --out NEW` writes it as a complete bag")
+    meas = read_measurements(source, cfg.topic)
+    custom = {k: v for k, v in read_custom_data(source).items() if not k.startswith("recovered_")}
+    if tuple(meas.names) != cfg.layout.outputs:
+        raise LearnError(
+            f"{bag} {cfg.topic}: outputs {list(meas.names)} do not fit the config's layout "
+            f"{list(cfg.layout.outputs)} ({cfg.source})"
+        )
+    if custom.get("plant") and custom["plant"] != cfg.plant:
+        raise LearnError(f"{bag}: recorded from plant {custom['plant']!r}, the config is for {cfg.plant!r}")
+    eps = split_episodes(meas.step, meas.y, meas.u_applied, f"{bag} {cfg.topic}")
+    info = {"bag": str(bag), "samples": len(meas), "episodes": len(eps), "custom_data": custom,
+            "complete": check_episodes(bag, eps, custom.get("episode_samples")) if recovered is None
+            else False, "recovered_messages": recovered}
+    return eps, info
+
+
+def model_data(episodes, cfg: LearnConfig, min_rows: int | None = None) -> tuple[NarxData, dict]:
+    """The NARX rows of episodes with the model.domain rules applied; what the rules left out."""
+    min_rows = cfg.min_rows if min_rows is None else min_rows
+    data = build_dataset(episodes, cfg.layout, min_rows)
     keep, excluded = model_rows(cfg, data)
     if not keep.all():
         log(f"model rows: {int(keep.sum())} of {len(data)} kept ("
             + ", ".join(f"{rule}: {n} left out" for rule, n in excluded.items()) + ")")
         data = data.subset(np.flatnonzero(keep))
-        if len(data) < cfg.min_rows:
+        if len(data) < min_rows:
             raise LearnError(f"{len(data)} NARX rows are left after the model's row rules {excluded}; "
-                             f"at least {cfg.min_rows} needed ({cfg.source})")
+                             f"at least {min_rows} needed ({cfg.source})")
+    return data, excluded
+
+
+def load_data(bags, cfg: LearnConfig, workdir: Path) -> tuple[NarxData, list[dict], dict]:
+    """The NARX rows of the bags, the model.domain rules applied (then ``subsample``); per-bag info; what the rules left out."""
+    episodes, info = [], []
+    for i, bag in enumerate(bags):
+        eps, bag_info = read_bag(bag, cfg, workdir, i)
+        episodes += eps
+        info.append(bag_info)
+    data, excluded = model_data(episodes, cfg)
     if cfg.subsample is not None and cfg.subsample < len(data):
         rng = np.random.default_rng(stage_seed(cfg.seed, 0))
         data = data.subset(np.sort(rng.choice(len(data), cfg.subsample, replace=False)))
@@ -130,8 +144,9 @@ def check_episodes(bag, episodes, expected: str | None) -> bool | None:
 
 
 # --- 2. process model ----------------------------------------------------
-def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor):
-    """The process model, and each output's run times (s)."""
+def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor, weights=None):
+    """The process model, and each output's run times (s); ``weights``: (train, validation) row weights or None."""
+    w_train, w_val = weights if weights is not None else (None, None)
     layout = cfg.layout
     s = cfg.model
     params = sngp_params(s, layout.columns, False)
@@ -143,7 +158,8 @@ def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor
                 bar.update(1)
 
             runs = fit_runs(train.X, train.Y[:, i], val.X, val.Y[:, i], n_runs=s.n_runs,
-                            seed=stage_seed(cfg.seed, 1 + i), executor=executor, progress=progress, **params)
+                            seed=stage_seed(cfg.seed, 1 + i), executor=executor, progress=progress,
+                            sample_weight=w_train, val_sample_weight=w_val, **params)
         best = runs.best
         models[name] = best.model_
         metrics[name] = {"val_rmse": runs.best_val_rmse, "train_rmse": float(best.train_rmse_),
@@ -152,6 +168,42 @@ def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor
         log(f"model {name}: best val RMSE {runs.best_val_rmse:.3e}, median {runs.median_val_rmse:.3e}: "
             f"{best.expression_[:160]}")
     return SymbolicModel(layout, models, metrics), seconds
+
+
+# --- 3, 4. value iteration and selection --------------------------------------
+def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor):
+    """Value iteration on the rows ``xi`` (those in value.domain), every V scored on ``model``.
+
+    Returns the table of every V-function (value_search.select), the index of the
+    selected one, its selection figures, the row mask used and each run's figures.
+    """
+    keep = value_rows(cfg, xi)
+    if keep.sum() < cfg.min_rows:
+        raise LearnError(f"{int(keep.sum())} training rows lie in value.domain {cfg.value_domain}; "
+                         f"at least {cfg.min_rows} needed ({cfg.source})")
+    log(f"value iteration on {int(keep.sum())} of {len(keep)} training rows"
+        + (f" (value.domain {cfg.value_domain})" if cfg.value_domain else ""))
+    seeds = [stage_seed(cfg.seed, 100 + r) for r in range(cfg.value.n_runs)]
+    results, vi_figures = run_value_iteration(cfg, model, xi[keep], executor, seeds)
+    table, best = select(results)
+    r_best, j_best, score_best, v_best = table[best]
+    if not math.isfinite(score_best):
+        raise LearnError("every V-function diverged on the symbolic model; no policy to select")
+    if v_best.get("kind") == "zero":
+        raise LearnError("the best V-function is V_0 = 0; value iteration found nothing better")
+    horizon = cfg.selection_horizon
+    selection = {
+        "cumulative_reward": score_best,
+        "median_reward": float(np.median([row[2] for row in table])),
+        "run": r_best,
+        "iteration": j_best,
+        "n_value_functions": len(table),
+        "horizon_steps": horizon,
+        "definition": (f"Cumulative reward: the undiscounted sum of rho over {horizon} steps of the greedy "
+                       f"policy on the symbolic model, from each of {len(cfg.selection_outputs)} starts at "
+                       "rest, averaged over the starts."),
+    }
+    return table, best, selection, keep, vi_figures
 
 
 # --- 5. physical check and report ------------------------------------------
@@ -221,33 +273,9 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None) -> di
     model.provenance = provenance
     save_model(partial / "model.json", model)
 
-    keep = value_rows(cfg, train.xi)
-    if keep.sum() < cfg.min_rows:
-        raise LearnError(f"{int(keep.sum())} training rows lie in value.domain {cfg.value_domain}; "
-                         f"at least {cfg.min_rows} needed ({cfg.source})")
-    log(f"value iteration on {int(keep.sum())} of {len(keep)} training rows"
-        + (f" (value.domain {cfg.value_domain})" if cfg.value_domain else ""))
-    seeds = [stage_seed(cfg.seed, 100 + r) for r in range(cfg.value.n_runs)]
-    results, vi_figures = run_value_iteration(cfg, model, train.xi[keep], executor, seeds)
-    table, best = select(results)
+    table, best, selection, keep, vi_figures = search_value(cfg, model, train.xi, executor)
     r_best, j_best, score_best, v_best = table[best]
-    if not math.isfinite(score_best):
-        raise LearnError("every V-function diverged on the symbolic model; no policy to select")
-    if v_best.get("kind") == "zero":
-        raise LearnError("the best V-function is V_0 = 0; value iteration found nothing better")
     rewards = np.array([t[2] for t in table])
-    horizon = cfg.selection_horizon
-    selection = {
-        "cumulative_reward": score_best,
-        "median_reward": float(np.median(rewards)),
-        "run": r_best,
-        "iteration": j_best,
-        "n_value_functions": len(table),
-        "horizon_steps": horizon,
-        "definition": (f"Cumulative reward: the undiscounted sum of rho over {horizon} steps of the greedy "
-                       f"policy on the symbolic model, from each of {len(cfg.selection_outputs)} starts at "
-                       "rest, averaged over the starts."),
-    }
     doc = policy_to_dict(cfg.plant, cfg.ts, model, SymbolicExpression.from_dict(v_best), cfg.actions, cfg.value.gamma,
                          cfg.reward, selection, provenance, cfg.input_delay, cfg.input_limits)
     save_policy(partial / "policy.json", doc)

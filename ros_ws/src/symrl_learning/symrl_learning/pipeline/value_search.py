@@ -44,12 +44,14 @@ def sngp_params(s: SearchSettings, names, value_iteration: bool) -> dict:
     )
 
 
-def symbolic_score(policy: GreedyPolicy, initial_outputs, horizon: int) -> float:
-    """Mean over the starts (at rest) of the sum of rho over ``horizon`` steps on the symbolic model.
+def symbolic_score(policy: GreedyPolicy, initial_outputs, horizon: int, plant_model=None) -> float:
+    """Mean over the starts (at rest) of the sum of rho over ``horizon`` steps on a symbolic model:
+    the policy's own, or ``plant_model`` (another model of the same plant: a policy judged on newer data).
 
     A start on which the policy finds no finite action counts -inf, so a diverging V loses.
     """
-    run = rollout(ModelPlant(policy.layout, policy.model), Greedy(policy), initial_outputs, horizon,
+    plant = ModelPlant(policy.layout, policy.model if plant_model is None else plant_model)
+    run = rollout(plant, Greedy(policy), initial_outputs, horizon,
                   plant_delay=policy.input_delay, at_rest=True, keep_state=False)
     r = rewards_along(policy.reward, policy.layout, run.y, run.u)
     r = np.where(np.isfinite(r) & ~run.failed, r, -np.inf)

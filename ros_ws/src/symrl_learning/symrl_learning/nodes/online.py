@@ -1,0 +1,267 @@
+"""online: learning while controlling, beside a running plant and policy node.
+
+It records what the loop does and relearns from it, batch by batch:
+
+- collect: every measurement and command it hears goes into the batch's bag
+  as it arrives (the recorder's format and flushing: a crash loses at most the
+  last second), ``out/batches/NNNN``; a batch ends after ``batch_samples``
+  measurements, and its bag is closed complete;
+- relearn: after each batch a child process, at lower priority (``nice``),
+  with at most ``jobs`` worker processes, runs pipeline/online.py's relearn on
+  the base bags and every batch so far; never in the policy node's process;
+- swap: a candidate that passes the acceptance rule (pipeline/online.accept)
+  is loaded into the policy node through its ``load_policy`` service; every
+  candidate stays in ``out/policies/NNNN.json``, and every swap, refusal and
+  error is logged and appended to ``out/online.jsonl``.
+
+The policy node keeps controlling with the last accepted policy throughout;
+a crash or kill of this node leaves it running. If a relearn is still running
+when the next batch ends, the next relearn starts when it is done, with every
+batch so far.
+
+Parameters:
+  config           the learn config (required); ``preset`` its preset (default small)
+  policy           the policy file the policy node runs now (required)
+  base_bags        the recordings that policy was learnt from (default none)
+  out              the directory to create (required)
+  batch_samples    measurements per batch (default 200: 10 s of the arm)
+  data_rule        all | recent | window (default recent), ``recent_weight``
+                   (default 4.0), ``window_batches`` (default 3)
+  jobs             worker processes of a relearn (default 1)
+  nice             niceness added to the relearn's processes (default 10)
+  judge_physics    KEY=VALUE entries: judge each candidate on the plant's
+                   simulation model with these parameters (figures only; a
+                   simulator run, when the plant has a model)
+  max_batches      collect and relearn this many batches, then exit 0 (default 0: run until stopped)
+and the recorder's: topics, custom_data, flush_period, queue_depth.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from symrl_msgs.srv import LoadPolicy
+
+from symrl_common.node_main import StopFlag
+from symrl_learning.io.bags import BagError
+from symrl_learning.io.jsonfile import read_json, write_json_atomic
+from symrl_learning.io.learn_config import load_config
+from symrl_learning.io.policy_file import load_policy
+from symrl_learning.nodes.recorder import Recorder, drain
+from symrl_learning.pipeline.online import DATA_RULES, OnlineSettings, accept, append_history
+from symrl_plants.specs import parse_physics
+
+
+def _relearn_child(nice: int) -> None:
+    """In the relearn's process before it runs: lower priority, and (Linux) end with this node,
+    so a killed online learner leaves no relearn behind."""
+    os.nice(nice)
+    try:
+        ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+class OnlineLearner(Recorder):
+    def __init__(self, **kwargs):
+        super().__init__("online", output=self._setup, **kwargs)
+        self.get_logger().info(
+            f"online: policy {self.current}, batches of {self.batch_samples} samples into {self.out}/batches, "
+            f"data rule {self.settings.data_rule}, relearn with {self.jobs} job(s) at nice +{self.nice}")
+
+    def _setup(self) -> str:
+        """Parameters, checked before anything is created; returns the first batch's bag path."""
+        p = {name: self.declare_parameter(name, default).value for name, default in (
+            ("config", ""), ("preset", "small"), ("policy", ""), ("out", ""), ("batch_samples", 200),
+            ("data_rule", "recent"), ("recent_weight", 4.0), ("window_batches", 3), ("jobs", 1), ("nice", 10),
+            ("max_batches", 0))}
+        base = self.declare_parameter("base_bags", Parameter.Type.STRING_ARRAY).value or []
+        physics = self.declare_parameter("judge_physics", Parameter.Type.STRING_ARRAY).value
+        for name in ("config", "policy", "out"):
+            if not p[name]:
+                raise ValueError(f"parameter {name} is required")
+        self.config_path, self.preset = str(Path(p["config"]).resolve()), p["preset"] or None
+        self.cfg = load_config(self.config_path, self.preset)
+        self.current = str(Path(p["policy"]).resolve())
+        if load_policy(self.current).plant != self.cfg.plant:
+            raise ValueError(f"parameter policy: {self.current} is for plant {load_policy(self.current).plant!r}, "
+                             f"the config for {self.cfg.plant!r}")
+        if p["data_rule"] not in DATA_RULES:
+            raise ValueError(f"parameter data_rule must be one of {DATA_RULES}, got {p['data_rule']!r}")
+        self.settings = OnlineSettings(p["data_rule"], float(p["recent_weight"]), int(p["window_batches"]))
+        if int(p["batch_samples"]) < 20 or int(p["jobs"]) < 1 or not 0 <= int(p["nice"]) <= 19:
+            raise ValueError(f"batch_samples must be >= 20, jobs >= 1 and nice in 0..19; got "
+                             f"{p['batch_samples']}, {p['jobs']}, {p['nice']}")
+        self.batch_samples, self.jobs, self.nice = int(p["batch_samples"]), int(p["jobs"]), int(p["nice"])
+        self.max_batches = int(p["max_batches"])
+        self.judge_physics = parse_physics(self.cfg.plant, [e for e in physics or [] if e]) if physics else None
+        self.base_bags = [str(Path(b).resolve()) for b in base if b]
+        for b in self.base_bags:
+            if not Path(b).is_dir():
+                raise ValueError(f"parameter base_bags: {b} is not a bag directory")
+        self.out = Path(p["out"]).resolve()
+        if self.out.exists():
+            raise ValueError(f"parameter out: {self.out} exists; choose another")
+        (self.out / "batches").mkdir(parents=True)
+        self.history = self.out / "online.jsonl"
+        self.batches: list[str] = []
+        self.n_batch = self.n_total = 0
+        self.index = 1
+        self.job = None  # (index, Popen, job file) of the relearn running now
+        self.wanted = False  # a batch ended since the last relearn started
+        self.swapping = False
+        self.relearns = 0
+        self.done = False
+        self.client = self.create_client(LoadPolicy, "load_policy")
+        self.create_timer(0.2, self.on_poll)
+        return str(self.out / "batches" / f"{self.index:04d}")
+
+    # --- collect --------------------------------------------------------------
+    def on_message(self, topic: str, raw: bytes, info: dict) -> None:
+        if self.max_batches and len(self.batches) >= self.max_batches:
+            return  # collected all it was asked to; relearning what it has
+        super().on_message(topic, raw, info)
+        if topic.endswith("/measurement"):
+            self.n_batch += 1
+            self.n_total += 1
+            if self.n_batch >= self.batch_samples:
+                self.end_batch()
+
+    def end_batch(self) -> None:
+        closed = self.bag.path
+        self.batches.append(str(closed))
+        if self.max_batches and len(self.batches) >= self.max_batches:
+            self.bag.close()  # the last one: no new bag (close() is idempotent)
+        else:
+            self.index += 1
+            self.rotate(self.out / "batches" / f"{self.index:04d}")
+        self.n_batch = 0
+        self.get_logger().info(f"batch {len(self.batches)}: {closed} ({self.n_total} samples so far)")
+        self.wanted = True
+        self.start_relearn()
+
+    def on_discovery(self) -> None:
+        if not self.bag.closed:  # after the last batch: nothing more to add to it
+            super().on_discovery()
+
+    # --- relearn --------------------------------------------------------------
+    def start_relearn(self) -> None:
+        if self.job is not None or self.swapping or not self.wanted or self.done:
+            return
+        self.wanted = False
+        index = len(self.batches)
+        work = self.out / "work" / f"{index:04d}"
+        work.mkdir(parents=True, exist_ok=True)
+        job_file = work / "job.json"
+        write_json_atomic(job_file, {
+            "config": self.config_path, "preset": self.preset, "base_bags": self.base_bags,
+            "batches": list(self.batches), "current": self.current, "out": str(self.out), "index": index,
+            "jobs": self.jobs, "settings": vars(self.settings), "judge_physics": self.judge_physics})
+        log = open(work / "relearn.log", "w")
+        nice = self.nice
+        proc = subprocess.Popen([sys.executable, "-m", "symrl_learning.pipeline.online", str(job_file)],
+                                stdout=log, stderr=subprocess.STDOUT, preexec_fn=lambda: _relearn_child(nice))
+        log.close()
+        self.job = (index, proc, job_file, time.monotonic())
+
+    def on_poll(self) -> None:
+        if self.job is None or self.job[1].poll() is None:
+            return
+        index, proc, job_file, t0 = self.job
+        self.job = None
+        self.relearns += 1
+        result = job_file.with_name("result.json")
+        entry = {"batch": index, "samples": self.n_total, "wall_s": time.monotonic() - t0}
+        if proc.returncode != 0 or not result.exists():
+            err = job_file.with_name("error.txt")
+            why = err.read_text().strip() if err.exists() else f"relearn exited {proc.returncode}"
+            self.get_logger().error(f"relearn {index} failed ({why}); the current policy keeps running")
+            self.finish(dict(entry, decision="error", why=why))
+            return
+        figures = read_json(result)
+        ok, why = accept(figures)
+        entry.update(figures)
+        if not ok:
+            self.finish(dict(entry, decision="refused", why=why))
+            return
+        self.swapping = True
+        future = self.client.call_async(LoadPolicy.Request(path=figures["candidate"]))
+        future.add_done_callback(lambda f: self.swapped(f, dict(entry, why=why)))
+        if not self.client.service_is_ready():
+            self.get_logger().warn(f"no policy node answers {self.client.srv_name} yet; waiting for it")
+
+    def swapped(self, future, entry: dict) -> None:
+        self.swapping = False
+        response = future.result()
+        if response.success:
+            self.current = entry["candidate"]
+            self.finish(dict(entry, decision="swapped"))
+        else:
+            self.finish(dict(entry, decision="refused", why=f"policy node refused it: {response.message}"))
+
+    def finish(self, entry: dict) -> None:
+        append_history(self.history, entry)
+        plant = entry.get("candidate_on_plant")
+        self.get_logger().info(
+            f"batch {entry['batch']}: {entry['samples']} samples, {entry['decision'].upper()} ({entry['why']})"
+            + (f"; held-out one-step error {entry['candidate_rmse_held_out']:.3g} (current "
+               f"{entry.get('current_rmse_held_out', float('nan')):.3g}), candidate reward "
+               f"{entry['candidate_reward']:.4g} (current {entry.get('current_reward', float('nan')):.4g})"
+               if "candidate_reward" in entry else "")
+            + (f"; candidate on the plant: {plant['reached']} of {plant['starts']} starts" if plant else "")
+            + f"; {entry['wall_s']:.0f} s")
+        if self.max_batches and self.relearns >= self.max_batches:
+            self.done = True
+            return
+        self.start_relearn()
+
+    def stop_relearn(self) -> None:
+        if self.job is not None and self.job[1].poll() is None:
+            self.job[1].kill()
+            self.job[1].wait()
+
+
+def main(args=None):
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopFlag()
+    node = None
+    code = 0
+    try:
+        node = OnlineLearner()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop() and rclpy.ok() and not node.done:
+            executor.spin_once(timeout_sec=0.1)
+        drain(executor, node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, OSError) as err:  # bad parameters or files; BagError is both
+        print(f"online: {err}", file=sys.stderr, flush=True)
+        code = 2
+    finally:
+        if node is not None:
+            node.stop_relearn()
+            try:
+                node.close()
+            except BagError as err:
+                print(f"online: {err}", file=sys.stderr, flush=True)
+                code = 1
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if code:
+        raise SystemExit(code)
+
+
+if __name__ == "__main__":
+    main()
+

@@ -1,0 +1,227 @@
+"""Batchwise relearning beside a live policy (the paper's future work: learning in parallel with control). No ROS.
+
+One relearn, after each batch of closed-loop samples:
+
+1. data: the base bags (the offline recording the current policy came from;
+   none when starting from nothing) and every batch bag so far, chosen and
+   weighted by the data rule (``DATA_RULES``). The newest batch's last
+   ``HOLDOUT_FRACTION`` of rows is held out: the acceptance rule judges both
+   models on it, data neither was fitted on;
+2. the process model refitted (the learn config's model search, as ``learn``);
+3. value iteration and selection on the new model (as ``learn``);
+4. the candidate written as ``policies/NNNN.json`` (atomically), and judged by
+   ``accept``: finite, a better selection reward on the new model than the
+   current policy gets on that model, and a one-step error on the held-out rows
+   no worse than the current model's.
+
+The node that runs this beside the plant is nodes/online.py; the relearn runs
+in a worker process, never in the control loop's.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from symrl_learning.core.narx import NarxData
+from symrl_learning.io.learn_config import LearnConfig
+from symrl_learning.io.policy_file import load_policy, policy_to_dict, save_policy
+from symrl_learning.pipeline.learn import LearnError, fit_process_model, model_data, read_bag, search_value
+from symrl_learning.pipeline.value_search import symbolic_score
+from symrl_learning.sngp.model import SymbolicExpression
+
+# all: every sample alike; recent: batch samples weighted up (``recent_weight``) against
+# the base recording; window: only the last ``window_batches`` batches, no base.
+DATA_RULES = ("all", "recent", "window")
+HOLDOUT_FRACTION = 1 / 3
+
+
+@dataclass(frozen=True)
+class OnlineSettings:
+    data_rule: str = "recent"
+    recent_weight: float = 4.0
+    window_batches: int = 3
+
+    def __post_init__(self):
+        if self.data_rule not in DATA_RULES:
+            raise ValueError(f"data_rule must be one of {DATA_RULES}, got {self.data_rule!r}")
+        if not (math.isfinite(self.recent_weight) and self.recent_weight > 0):
+            raise ValueError(f"recent_weight must be > 0, got {self.recent_weight}")
+        if self.window_batches < 1:
+            raise ValueError(f"window_batches must be >= 1, got {self.window_batches}")
+
+
+def _concat(parts: list[NarxData]) -> NarxData:
+    offsets = np.cumsum([0] + [int(p.episode.max()) + 1 if len(p) else 0 for p in parts[:-1]])
+    return NarxData(parts[0].layout, np.concatenate([p.X for p in parts]), np.concatenate([p.Y for p in parts]),
+                    np.concatenate([p.episode + o for p, o in zip(parts, offsets)]),
+                    np.concatenate([p.k for p in parts]))
+
+
+def one_step_rmse(model, data: NarxData) -> float:
+    """Root mean square one-step error over all outputs (inf where the model gives no finite prediction)."""
+    pred = np.asarray(model.predict(data.X), dtype=float).reshape(len(data), -1)
+    err = float(np.sqrt(np.mean((pred - data.Y) ** 2)))
+    return err if math.isfinite(err) else math.inf
+
+
+def fit_data(cfg: LearnConfig, base_bags, batch_bags, settings: OnlineSettings, workdir: Path):
+    """(rows to fit, their weights, the held-out rows of the newest batch, what went in)."""
+    def rows(bags, min_rows=1):
+        eps = [e for i, b in enumerate(bags) for e in read_bag(b, cfg, workdir, i)[0]]
+        return model_data(eps, cfg, min_rows)[0] if eps else None
+
+    if not batch_bags:
+        raise LearnError("no batch yet: nothing to relearn from")
+    newest = rows(batch_bags[-1:])
+    if newest is None or len(newest) < 6:
+        raise LearnError(f"{batch_bags[-1]}: too few samples in the newest batch")
+    n_fit = int(round(len(newest) * (1 - HOLDOUT_FRACTION)))
+    held_out = newest.subset(np.arange(n_fit, len(newest)))
+    older = batch_bags[:-1]
+    if settings.data_rule == "window":
+        older, base = older[len(older) - (settings.window_batches - 1):] if settings.window_batches > 1 else [], []
+    else:
+        base = list(base_bags)
+    online_parts = [p for p in (rows(older) if older else None, newest.subset(np.arange(n_fit))) if p is not None]
+    online = _concat(online_parts)
+    base_rows = rows(base) if base else None
+    w_online = settings.recent_weight if settings.data_rule == "recent" and base_rows is not None else 1.0
+    parts, weights = [online], [np.full(len(online), w_online)]
+    if base_rows is not None:
+        parts.insert(0, base_rows)
+        weights.insert(0, np.ones(len(base_rows)))
+    data = _concat(parts)
+    if len(data) < cfg.min_rows:
+        raise LearnError(f"{len(data)} rows to fit, at least {cfg.min_rows} needed ({cfg.source})")
+    info = {"base_rows": 0 if base_rows is None else len(base_rows), "online_rows": len(online),
+            "held_out_rows": len(held_out), "online_weight": w_online, "data_rule": settings.data_rule}
+    return data, np.concatenate(weights), held_out, info
+
+
+def relearn(cfg: LearnConfig, base_bags, batch_bags, current_path, out_dir, index: int, executor,
+            settings: OnlineSettings = OnlineSettings()) -> dict:
+    """One relearn after batch ``index``: the candidate policy file and its figures (see ``accept``)."""
+    t0 = time.monotonic()
+    out_dir = Path(out_dir)
+    (out_dir / "policies").mkdir(parents=True, exist_ok=True)
+    work = out_dir / "work" / f"{index:04d}"
+    work.mkdir(parents=True, exist_ok=True)
+    data, w, held_out, info = fit_data(cfg, base_bags, batch_bags, settings, work)
+    order = np.random.default_rng(cfg.split_seed + index).permutation(len(data))
+    n_train = int(round(cfg.train_fraction * len(data)))
+    tr, va = np.sort(order[:n_train]), np.sort(order[n_train:])
+    train, val = data.subset(tr), data.subset(va)
+    model, _ = fit_process_model(cfg, train, val, executor, weights=(w[tr], w[va]))
+    table, best, selection, _, _ = search_value(cfg, model, train.xi, executor)
+    v = SymbolicExpression.from_dict(table[best][3])
+    provenance = {"online_batch": index, "batches": [str(b) for b in batch_bags], "base_bags": [str(b) for b in base_bags],
+                  "config": cfg.source, "data": info, "seed": cfg.seed}
+    model.provenance = provenance
+    doc = policy_to_dict(cfg.plant, cfg.ts, model, v, cfg.actions, cfg.value.gamma, cfg.reward, selection,
+                         provenance, cfg.input_delay, cfg.input_limits)
+    path = out_dir / "policies" / f"{index:04d}.json"
+    save_policy(path, doc)
+    candidate = load_policy(path)  # exactly what the policy node will load
+    figures = {"batch": index, "candidate": str(path), "candidate_reward": selection["cumulative_reward"],
+               "candidate_rmse_held_out": one_step_rmse(candidate.policy.model, held_out), **info}
+    if current_path is not None:
+        current = load_policy(current_path)
+        figures.update(current=str(current_path),
+                       current_reward=symbolic_score(current.policy, cfg.selection_outputs, cfg.selection_horizon,
+                                                     plant_model=model),
+                       current_rmse_held_out=one_step_rmse(current.policy.model, held_out))
+    figures["relearn_s"] = time.monotonic() - t0
+    return figures
+
+
+def accept(figures: dict) -> tuple[bool, str]:
+    """The acceptance rule: (swap?, why). No current policy: any finite candidate is taken."""
+    def finite(v):  # a figure read back from JSON is null where it was not finite
+        return v is not None and math.isfinite(v)
+
+    reward, rmse = figures["candidate_reward"], figures["candidate_rmse_held_out"]
+    if not (finite(reward) and finite(rmse)):
+        return False, "candidate not finite (reward or one-step error)"
+    if "current_reward" not in figures:
+        return True, "first policy"
+    cur_reward, cur_rmse = figures["current_reward"], figures["current_rmse_held_out"]
+    cur_reward = cur_reward if finite(cur_reward) else -math.inf  # a current policy that fails on the new model
+    cur_rmse = cur_rmse if finite(cur_rmse) else math.inf
+    if not reward > cur_reward:
+        return False, f"selection reward {reward:.4g} not better than the current policy's {cur_reward:.4g} on the new model"
+    if rmse > cur_rmse:
+        return False, f"one-step error on the held-out rows {rmse:.3g} worse than the current model's {cur_rmse:.3g}"
+    return True, (f"reward {reward:.4g} > {cur_reward:.4g} on the new model, held-out error {rmse:.3g} <= {cur_rmse:.3g}")
+
+
+def _finite(v):
+    """JSON has no inf or NaN: null in their place."""
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_finite(x) for x in v]
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(v) else None
+    if isinstance(v, np.integer):
+        return int(v)
+    return v
+
+
+def append_history(path, entry: dict) -> None:
+    """One JSON line, flushed and fsync'd: a crash loses at most the line being written."""
+    with open(path, "a", encoding="utf-8") as f:
+        f.write(json.dumps(_finite(entry), allow_nan=False) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def judge_on_plant(cfg: LearnConfig, policy_path, physics: dict) -> dict | None:
+    """The policy on the plant's simulation model with ``physics`` overrides, from the spec's starts (None: no model)."""
+    from symrl_learning.pipeline.evaluation import evaluate_starts  # the physical check only
+    from symrl_plants.specs import spec_of
+
+    spec = spec_of(cfg.plant)
+    if spec is None or spec.model is None:
+        return None
+    results, _ = evaluate_starts(spec.simulator(**physics), load_policy(policy_path).policy, cfg.check_states,
+                                 cfg.check_duration_s, cfg.check_tolerance, plant_delay=cfg.input_delay)
+    return {"reached": sum(r.reached for r in results), "starts": len(results),
+            "median_steady_state_error": float(np.median([r.steady_state_error for r in results]))}
+
+
+def run_job(job_path) -> None:
+    """A relearn described by a JSON job file (written by nodes/online.py), in this process.
+
+    Its figures go to ``result.json`` beside the job file (atomically), or its error to ``error.txt``.
+    Run as ``python -m symrl_learning.pipeline.online JOB``: a child process at lower priority.
+    """
+    from symrl_learning.io.jsonfile import read_json, write_json_atomic, write_text_atomic
+    from symrl_learning.io.learn_config import load_config
+    from symrl_learning.parallel import make_executor
+
+    job_path = Path(job_path)
+    job = read_json(job_path)
+    try:
+        cfg = load_config(job["config"], job.get("preset"))
+        with make_executor(job.get("jobs", 1)) as executor:
+            figures = relearn(cfg, job["base_bags"], job["batches"], job.get("current"), job["out"], job["index"],
+                              executor, OnlineSettings(**job.get("settings", {})))
+        if job.get("judge_physics") is not None:
+            figures["candidate_on_plant"] = judge_on_plant(cfg, figures["candidate"], job["judge_physics"])
+        write_json_atomic(job_path.with_name("result.json"), _finite(figures))
+    except Exception as err:  # the node reports it and keeps the current policy
+        write_text_atomic(job_path.with_name("error.txt"), f"{type(err).__name__}: {err}\n")
+        raise
+
+
+if __name__ == "__main__":
+    import sys
+
+    run_job(sys.argv[1])

@@ -1,0 +1,117 @@
+"""Learning while controlling: the online learner beside a real plant_sim and policy node (lockstep).
+
+The arm runs with 20 % more mass than the one its first policy was learnt on
+(a tiny-preset policy: it controls, badly). The online node records the loop in
+batch bags and relearns after each batch (small preset) in a child process;
+the candidates it accepts are swapped into the running policy node. Asserted:
+the batch holds every sample the loop produced, in order; the relearn's
+decision is in online.jsonl with its figures, and the swapped candidate is
+the one the policy node runs; the acceptance rule refuses what it should; a
+killed online learner leaves the policy node controlling.
+"""
+
+import json
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from symrl_common.processes import NodeGroup, executable, ros_args
+from symrl_learning.cli.learn import main as learn_main
+from symrl_learning.io.bags import read_commands, read_measurements
+from symrl_learning.io.policy_file import load_policy
+from symrl_learning.pipeline.online import accept
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "ros_ws" / "src" / "symrl_learning" / "config"
+HEAVIER = "m=0.066"  # nominal 0.055 kg, +20 %
+
+
+@pytest.fixture(scope="module")
+def first_policy(tmp_path_factory, simulated_bag):
+    tmp = tmp_path_factory.mktemp("online")
+    bag = tmp / "bag"
+    simulated_bag(bag, "arm", CONFIG / "protocol_arm.yaml", 0)
+    assert learn_main([str(bag), "--config", str(CONFIG / "learn_arm.yaml"), "--preset", "tiny",
+                       "--out", str(tmp / "learn")]) == 0
+    return tmp, bag, tmp / "learn" / "policy.json"
+
+
+def start_loop(group, policy):
+    group.start("plant_sim", [executable("symrl_plants", "plant_sim"),
+                              *ros_args(plant="arm", mode="lockstep", physics=[HEAVIER], wait_for_subscribers=2,
+                                        lockstep_timeout=2.0)])
+    group.start("policy", [executable("symrl_learning", "policy"), *ros_args(policy=str(policy), plant="arm")])
+
+
+def online_cmd(out, policy, bag, **extra):
+    return [executable("symrl_learning", "online"),
+            *ros_args(config=str(CONFIG / "learn_arm.yaml"), preset="small", policy=str(policy),
+                      base_bags=[str(bag)], out=str(out), batch_samples=300, **extra)]
+
+
+def test_relearns_beside_the_live_loop_and_swaps_what_it_accepts(ros_domain, first_policy, tmp_path):
+    _, bag, policy = first_policy
+    out = tmp_path / "online"
+    with NodeGroup(tmp_path / "logs") as group:
+        online = group.start("online", online_cmd(out, policy, bag, max_batches=1), expect_exit=True)
+        start_loop(group, policy)
+        assert group.wait(online, timeout_s=400) == 0, group.tail(online)
+        policy_log = (tmp_path / "logs" / "policy.log").read_text()
+    history = [json.loads(line) for line in (out / "online.jsonl").read_text().splitlines()]
+    assert [h["batch"] for h in history] == [1]
+    for h in history:
+        assert h["decision"] in ("swapped", "refused"), h
+        load_policy(h["candidate"])  # every candidate kept, loadable
+        assert (h["decision"] == "swapped") == accept(h)[0]
+        assert h["candidate"] in policy_log if h["decision"] == "swapped" else h["candidate"] not in policy_log
+    # The tiny policy is easy to beat (measured: reward -44.58 against -44.93 on the new model,
+    # held-out error 3.7e-3 against 5.1e-2); the second batch's candidate was refused (-45.44
+    # against -45.11), the rule itself is test_the_acceptance_rule's.
+    assert history[0]["decision"] == "swapped", history
+    # Every sample of the loop, in order, across the batch bags (lockstep: the steps run 0, 1, 2, ...).
+    batches = sorted((out / "batches").iterdir())
+    steps = np.concatenate([read_measurements(b).step for b in batches])
+    assert len(batches) == 1 and steps[0] <= 1 and len(steps) == 300
+    np.testing.assert_array_equal(np.diff(steps.astype(np.int64)), 1)
+
+
+def test_a_killed_online_learner_leaves_the_policy_node_controlling(ros_domain, first_policy, tmp_path):
+    _, bag, policy = first_policy
+    out = tmp_path / "online"
+    with NodeGroup(tmp_path / "logs") as group:
+        online = group.start("online", online_cmd(out, policy, bag))
+        start_loop(group, policy)
+        deadline = time.monotonic() + 120
+        while not list((out / "work").glob("*/job.json")) and time.monotonic() < deadline:
+            time.sleep(0.2)  # a relearn has started
+        assert list((out / "work").glob("*/job.json")), group.tail(online)
+        online.proc.send_signal(signal.SIGKILL)
+        online.proc.wait(10)
+        # The loop goes on: a recorder started now hears the plant step and the policy answer.
+        rec = group.start("recorder", [executable("symrl_learning", "recorder"),
+                                       *ros_args(output=str(tmp_path / "after"))])
+        # 10 s: measured, the lockstep loop ran at about 200 steps/s for the first 8 s after the kill
+        # (the plant's reliable writer still serving the dead reader), then at full speed again.
+        time.sleep(10.0)
+        group.stop(rec)
+    meas = read_measurements(tmp_path / "after")
+    cmds = read_commands(tmp_path / "after")
+    assert len(meas) > 100 and np.all(np.diff(meas.step.astype(np.int64)) == 1)
+    assert set(cmds.source) == {"policy"}
+    # What the killed learner had recorded is on disk: the closed batches complete, the open one recoverable.
+    assert read_measurements(out / "batches" / "0001").step.size == 300  # closed complete before the kill
+
+
+def test_the_acceptance_rule():
+    base = {"candidate_reward": -50.0, "candidate_rmse_held_out": 1e-3}
+    assert accept(base) == (True, "first policy")
+    better = dict(base, current_reward=-80.0, current_rmse_held_out=2e-3)
+    assert accept(better)[0]
+    assert not accept(dict(better, current_reward=-40.0))[0]  # not a better reward on the new model
+    assert not accept(dict(better, current_rmse_held_out=5e-4))[0]  # worse on the held-out samples
+    for bad in (dict(better, candidate_reward=float("nan")), dict(better, candidate_rmse_held_out=float("inf")),
+                dict(better, candidate_reward=None)):
+        assert not accept(bad)[0]
