@@ -13,7 +13,10 @@
 
   source scripts/env.sh
   python scripts/bench_realtime.py --arm runs/arm/learn/policy.json \\
-      [--hopper runs/hopper/policy.json] [--seconds 120]
+      [--hopper runs/hopper/policy.json] [--seconds 120] [--online-bag runs/arm/bag]
+
+--online-bag adds a third pass: the online learner beside the loop, relearning
+batch after batch (issue: learning while controlling; target the same).
 """
 
 from __future__ import annotations
@@ -58,7 +61,7 @@ def busy(stop):
         pass
 
 
-def ros_loop(policy: str, seconds: float, loaded_cores: int):
+def ros_loop(policy: str, seconds: float, loaded_cores: int, online: list | None = None):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.node import Node
@@ -73,6 +76,8 @@ def ros_loop(policy: str, seconds: float, loaded_cores: int):
         with NodeGroup() as group:
             group.start("policy", [executable("symrl_learning", "policy"), *ros_args(policy=policy)])
             group.start("plant_sim", [executable("symrl_plants", "plant_sim"), *ros_args(plant="arm", mode="realtime")])
+            if online:
+                group.start("online", online)
             rclpy.init()
             node = Node("bench_realtime")
 
@@ -117,6 +122,10 @@ def main():
     ap.add_argument("--hopper", help="a hopper policy.json")
     ap.add_argument("--seconds", type=float, default=120.0, help="duration of each ROS run")
     ap.add_argument("--steps", type=int, default=3000, help="decisions timed per policy")
+    ap.add_argument("--online-bag", help="a third pass: the online learner relearns beside the loop from this "
+                                         "base bag (the --arm policy's), batches of --online-batch samples")
+    ap.add_argument("--online-batch", type=int, default=200)
+    ap.add_argument("--online-out", default="/tmp/bench_realtime_online")
     args = ap.parse_args()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
@@ -128,13 +137,27 @@ def main():
             print(f"  {name:6s} p50 {p50:.3f} ms  p99 {p99:.3f} ms  max {t.max():.3f} ms  "
                   f"(target p99 < 1 ms: {'met' if p99 < 1 else 'NOT met'})")
     cores = max(1, (os.cpu_count() or 2) - 1)
-    for label, load in (("idle", 0), (f"{cores} other core(s) loaded", cores)):
-        lat, misses, n, missing, diag = ros_loop(args.arm, args.seconds, load)
+    passes = [("idle", 0, None), (f"{cores} other core(s) loaded", cores, None)]
+    if args.online_bag:
+        from ament_index_python.packages import get_package_share_directory
+
+        out = f"{args.online_out}-{os.getpid()}"
+        config = os.path.join(get_package_share_directory("symrl_learning"), "config", "learn_arm.yaml")
+        passes.append((f"online learner relearning (batches of {args.online_batch}, nice +10, 1 job; history in {out})",
+                       0, [executable("symrl_learning", "online"),
+                           *ros_args(config=config, policy=args.arm, base_bags=[args.online_bag], out=out,
+                                     batch_samples=args.online_batch)]))
+    for label, load, online in passes:
+        lat, misses, n, missing, diag = ros_loop(args.arm, args.seconds, load, online)
         lat_ms = lat * 1e3
         p50, p99 = np.percentile(lat_ms, [50, 99])
         print(f"ROS realtime loop, arm Ts {ARM.ts} s, {args.seconds:.0f} s, {label}: {n} steps, latency "
               f"p50 {p50:.2f} ms p99 {p99:.2f} ms max {lat_ms.max():.2f} ms, deadline misses {misses} "
               f"(target p99 < 5 ms, no misses: {'met' if p99 < 5 and misses == 0 else 'NOT met'})")
+        if online:
+            hist = os.path.join(out, "online.jsonl")
+            done = open(hist).read().splitlines() if os.path.exists(hist) else []
+            print(f"  relearns finished during the pass: {len(done)} (target: at least 3 batches)")
         print(f"  of which no command seen: {missing}; the policy node's own count: {diag.get('steps')} steps "
               f"answered, {diag.get('deadline_misses')} over Ts, compute p99 {diag.get('compute_p99_ms')} ms, "
               f"window breaks {diag.get('window_breaks')}, safe inputs {diag.get('safe_inputs')}")

@@ -4,6 +4,9 @@
   scripts/demo.sh                   the default preset (about 10 min on 2 cores)
   scripts/demo.sh --paper           the paper's settings (Tables I and II)
   scripts/demo.sh --preset tiny     plumbing only (seconds of learning)
+  scripts/demo.sh --online [--from DIR]
+                                    then learning while controlling an arm with 20 % more
+                                    mass, from the nominal policy (this run's, or DIR's)
 
 1. starts plant_sim (arm, lockstep), the excitation node with the paper's arm
    protocol and a recorder, as processes; waits for the protocol to finish;
@@ -11,7 +14,13 @@
 3. learns the model and the V-function from it (OUT/learn);
 4. controls plant_sim with the policy node from the 16 initial states, over
    ROS in lockstep, with a recorder capturing the run (OUT/evaluate);
-5. prints the result table beside the paper's figures.
+5. prints the result table beside the paper's figures;
+6. with --online: plant_sim (realtime, m +20 %, reset to a paper start every
+   5 s) under the nominal policy with 10 % exploration, and the online learner
+   beside them (OUT/online): per batch, samples so far, held-out one-step
+   error, candidate reward, swapped or not, and the candidate's starts
+   reached on the changed plant; then the last accepted policy from the 16
+   starts on the changed plant.
 
 Every node it started is stopped on exit or Ctrl-C; a node that dies stops
 the demo with its name, its log and a non-zero exit.
@@ -20,6 +29,7 @@ the demo with its name, its log and a non-zero exit.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -27,12 +37,14 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
 
-from symrl_common.processes import NodeDied
+from symrl_common.processes import NodeDied, NodeGroup, executable, ros_args
 from symrl_learning.cli.collect import collect
 from symrl_learning.cli.evaluate import evaluate
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.pipeline.learn import learn
 from symrl_learning.report.summary import learn_summary, results_table
+from symrl_learning.report.tables import markdown_table
+from symrl_plants.specs import ARM
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -48,7 +60,12 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="seed of the excitation and the learner")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--out", help="output directory (default runs/arm-<time>)")
+    ap.add_argument("--online", action="store_true", help="then learning while controlling a heavier arm (step 6)")
+    ap.add_argument("--from", dest="earlier", help="--online only: the nominal policy and bag of an earlier demo's OUT")
+    ap.add_argument("--physics", default=HEAVIER, help=f"--online: the changed plant (default {HEAVIER})")
     args = ap.parse_args(argv)
+    if args.earlier and not args.online:
+        ap.error("--from needs --online")
     out = Path(args.out or ROOT / "runs" / time.strftime("arm-%Y%m%d-%H%M%S")).resolve()
     if out.exists():
         print(f"demo: {out} exists; choose another --out", file=sys.stderr)
@@ -57,6 +74,13 @@ def main(argv=None) -> int:
     share = Path(get_package_share_directory("symrl_learning")) / "config"
     preset = None if args.paper else args.preset
     t0 = time.monotonic()
+    if args.earlier:
+        earlier = Path(args.earlier).resolve()
+        try:
+            return online(out, earlier / "learn" / "policy.json", earlier / "bag", share, args.physics, t0)
+        except KeyboardInterrupt:
+            print("\ndemo: interrupted; every node was stopped", file=sys.stderr)
+            return 130
     try:
         say("1-2. collecting data: plant_sim (arm, lockstep) + excitation (paper protocol) + recorder")
         bag = collect(out, "arm", share / "protocol_arm.yaml", "arm_paper", args.seed)
@@ -83,7 +107,69 @@ def main(argv=None) -> int:
           f"learning report: {out / 'learn' / 'report'}/summary.md and *.png\n"
           f"closed-loop plots and bag: {eval_dir}/\n"
           f"total time {time.monotonic() - t0:.0f} s")
+    if args.online:
+        try:
+            return online(out, out / "learn" / "policy.json", bag, share, args.physics, t0)
+        except KeyboardInterrupt:
+            print("\ndemo: interrupted; every node was stopped", file=sys.stderr)
+            return 130
     return 0
+
+
+HEAVIER = "m=0.066"  # the arm's mass 0.055 kg, +20 %
+BATCH, BATCHES = 101, 6  # a batch: one 5 s episode; 606 closed-loop samples in all
+
+
+def online(out: Path, policy: Path, bag: Path, share: Path, physics: str, t0: float) -> int:
+    """Step 6: learning while controlling the changed arm, from the nominal policy."""
+    if not policy.exists() or not bag.exists():
+        print(f"demo: --online needs a nominal policy and its bag: {policy}, {bag}", file=sys.stderr)
+        return 2
+    say(f"6. learning while controlling: the arm with {physics} (realtime), from {policy}")
+    before, _, _, _ = evaluate(policy, "arm", engine="pure", duration_s=10.0, physics=[physics],
+                               out=out / "online_nominal_on_changed")
+    say(f"   the nominal policy on the changed arm: {sum(r.reached for r in before)} of 16 starts")
+    starts = [json_state(s) for s in ARM.starts]
+    try:
+        with NodeGroup(out / "online_logs") as group:
+            learner = group.start("online", [executable("symrl_learning", "online"), *ros_args(
+                config=str(share / "learn_arm.yaml"), preset="small", policy=str(policy), base_bags=[str(bag)],
+                out=str(out / "online"), batch_samples=BATCH, max_batches=BATCHES, episode_samples=BATCH,
+                starts=starts, judge_physics=[physics])], expect_exit=True)
+            group.start("policy", [executable("symrl_learning", "policy"),
+                                   *ros_args(policy=str(policy), plant="arm", exploration=0.1)])
+            group.start("plant_sim", [executable("symrl_plants", "plant_sim"),
+                                      *ros_args(plant="arm", mode="realtime", physics=[physics])])
+            if group.wait(learner, timeout_s=900) != 0:
+                print(f"demo: the online learner failed:\n{group.tail(learner)}", file=sys.stderr)
+                return 1
+    except (NodeDied, TimeoutError) as err:
+        print(f"\ndemo: error: {err}", file=sys.stderr)
+        return 1
+    history = [json.loads(line) for line in (out / "online" / "online.jsonl").read_text().splitlines()]
+    rows, current = [], policy
+    for h in history:
+        plant = h.get("candidate_on_plant") or {}
+        if h["decision"] == "swapped":
+            current = Path(h["candidate"])
+        rows.append([f"1-{h['batch']}", h["samples"], f"{h.get('candidate_rmse_held_out', float('nan')):.3g} / "
+                     f"{h.get('current_rmse_held_out', float('nan')):.3g}",
+                     f"{h.get('candidate_reward', float('nan')):.4g} / {h.get('current_reward', float('nan')):.4g}",
+                     h["decision"], f"{plant.get('reached', '?')} of 16", f"{h['wall_s']:.0f}"])
+    print(f"\n## Learning while controlling: arm with {physics}, from the nominal policy\n")
+    print(markdown_table(["learnt from batches", "samples", "held-out error cand. / current", "reward cand. / current",
+                          "decision", "candidate on the changed arm", "relearn [s]"], rows))
+    results, _, _, _ = evaluate(current, "arm", engine="pure", duration_s=10.0, physics=[physics],
+                                out=out / "online" / "evaluate")
+    print(f"\nThe policy running at the end ({current.name}) on the changed arm:\n")
+    print(results_table(results, "arm"))
+    print(f"\nonline history: {out / 'online' / 'online.jsonl'}; candidates: {out / 'online' / 'policies'}/\n"
+          f"total time {time.monotonic() - t0:.0f} s")
+    return 0
+
+
+def json_state(state) -> str:
+    return json.dumps([float(v) for v in state])
 
 
 if __name__ == "__main__":

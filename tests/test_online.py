@@ -12,6 +12,7 @@ killed online learner leaves the policy node controlling.
 
 import json
 import signal
+import subprocess
 import time
 from pathlib import Path
 
@@ -115,3 +116,22 @@ def test_the_acceptance_rule():
     for bad in (dict(better, candidate_reward=float("nan")), dict(better, candidate_rmse_held_out=float("inf")),
                 dict(better, candidate_reward=None)):
         assert not accept(bad)[0]
+
+
+def test_bad_parameters_are_refused_by_name(ros_domain, first_policy, tmp_path):
+    _, bag, policy = first_policy
+    cases = [({"config": None}, "parameter config is required"),
+             ({"data_rule": "newest"}, "data_rule must be one of"),
+             ({"episode_samples": 100}, "episode_samples > 0 needs starts"),
+             ({"starts": ["[0.5, oops]"]}, "parameter starts"),
+             ({"judge_physics": ["mass=2"]}, "mass")]
+    for i, (change, why) in enumerate(cases):
+        argv = online_cmd(tmp_path / f"o{i}", policy, bag)
+        args = dict(config=str(CONFIG / "learn_arm.yaml"), preset="small", policy=str(policy), base_bags=[str(bag)],
+                    out=str(tmp_path / f"o{i}"), batch_samples=300)
+        args.update(change)
+        args = {k: v for k, v in args.items() if v is not None}  # None: left out
+        argv = [argv[0], *ros_args(**args)]
+        res = subprocess.run(argv, capture_output=True, text=True, timeout=60)
+        assert res.returncode == 2 and why in res.stderr, (change, res.stderr[-500:])
+        assert not (tmp_path / f"o{i}").exists()  # nothing created before the parameters are checked

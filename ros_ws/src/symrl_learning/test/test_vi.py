@@ -106,3 +106,25 @@ def test_values_off_the_data_are_clipped_to_the_possible_returns():
     list(value_iteration(tr, 0.9, 3, lambda x, t, j: unclipped.append(t.copy()) or Extrapolating(), clip=False))
     assert max(t.max() for t in unclipped) > 1e5  # what the clip prevents
     assert len(values) == 4
+
+
+def test_a_warm_start_begins_at_the_given_v():
+    """v_start is V_0: yielded first, and the first targets are the Bellman backup of it, not of 0."""
+    layout = NarxLayout(("y",), 1, 1)
+    reward = QuadraticTracking("y", 0.0).bind(layout)
+    xi = np.linspace(-1.0, 1.0, 21)[:, None]
+    tr = transitions(linear_model(), layout, xi, np.array([-1.0, 0.0, 1.0]), reward)
+
+    class Quadratic:
+        def predict(self, x):
+            return -2.0 * x[:, 0] ** 2
+
+    start = Quadratic()
+    seen = []
+    values = list(value_iteration(tr, 0.9, 1, lambda x, t, j: seen.append(t.copy()) or start, v_start=start))
+    assert values[0][1] is start
+    np.testing.assert_allclose(seen[0], bellman_targets(tr, start.predict(tr.xi_next), 0.9))
+    cold = []
+    list(value_iteration(tr, 0.9, 1, lambda x, t, j: cold.append(t.copy()) or start))
+    np.testing.assert_allclose(cold[0], tr.rewards.max(axis=1))  # from V_0 = 0
+    assert not np.allclose(seen[0], cold[0])

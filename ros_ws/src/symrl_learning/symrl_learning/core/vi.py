@@ -73,8 +73,12 @@ def value_iteration(
     n_iterations: int,
     fit_next: Callable[[np.ndarray, np.ndarray, int], object],
     clip: bool = True,
+    v_start=None,
 ) -> Iterator[tuple[int, object, float]]:
     """Yields (j, V_j, Bellman RMSE of the fit) for j = 0 .. n_iterations (V_0 = 0, RMSE nan).
+
+    ``v_start``: V_0 instead of 0 (a warm start: relearning beside a live policy
+    starts from the V it runs).
 
     ``fit_next(xi, targets, j)`` returns the fitted V_j (an object with
     ``.predict``); it is called with the same xi each time, so a symbolic
@@ -89,15 +93,21 @@ def value_iteration(
     bounds, so the clip removes only what cannot be true.
     """
     lo, hi = value_bounds(tr, gamma) if clip else (-np.inf, np.inf)
-    yield 0, ZeroValue(), float("nan")
-    v_at_next = np.zeros(len(tr.xi_next))
+    v0 = ZeroValue() if v_start is None else v_start
+    yield 0, v0, float("nan")
+    v_at_next = _at_next(v0, tr, lo, hi, np.zeros(len(tr.xi)))
     for j in range(1, n_iterations + 1):
         targets = bellman_targets(tr, v_at_next, gamma)
         v = fit_next(tr.xi, targets, j)
         fitted = np.asarray(v.predict(tr.xi), dtype=float)
-        v_at_next = np.asarray(v.predict(tr.xi_next), dtype=float)
-        if not np.all(np.isfinite(v_at_next)):
-            # A V that blows up off the data would poison every later target.
-            v_at_next = np.where(np.isfinite(v_at_next), v_at_next, np.nanmin(targets))
-        v_at_next = np.clip(v_at_next, lo, hi)
+        v_at_next = _at_next(v, tr, lo, hi, targets)
         yield j, v, float(np.sqrt(np.mean((fitted - targets) ** 2)))
+
+
+def _at_next(v, tr: Transitions, lo: float, hi: float, targets: np.ndarray) -> np.ndarray:
+    """V at the next regressors, clipped to the bounds; where it is not finite, the lowest target."""
+    v_at_next = np.asarray(v.predict(tr.xi_next), dtype=float)
+    if not np.all(np.isfinite(v_at_next)):
+        # A V that blows up off the data would poison every later target.
+        v_at_next = np.where(np.isfinite(v_at_next), v_at_next, np.nanmin(targets))
+    return np.clip(v_at_next, lo, hi)

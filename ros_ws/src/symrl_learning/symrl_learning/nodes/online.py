@@ -27,18 +27,24 @@ Parameters:
   batch_samples    measurements per batch (default 200: 10 s of the arm)
   data_rule        all | recent | window (default recent), ``recent_weight``
                    (default 4.0), ``window_batches`` (default 3)
+  warm_start       value iteration from the current policy's V (default true)
   jobs             worker processes of a relearn (default 1)
   nice             niceness added to the relearn's processes (default 10)
   judge_physics    KEY=VALUE entries: judge each candidate on the plant's
                    simulation model with these parameters (figures only; a
                    simulator run, when the plant has a model)
-  max_batches      collect and relearn this many batches, then exit 0 (default 0: run until stopped)
+  max_batches      collect this many batches, relearn until every one has been learnt from,
+                   then exit 0 (default 0: run until stopped)
+  episode_samples  a simulator: reset the plant every this many samples (default 0: never, as on a rig)
+  starts           the states to reset to, drawn at random (seeded by ``seed``): JSON state vectors,
+                   e.g. "starts:=['[0.0, 0.0]', '[3.14, 0.0]']"
 and the recorder's: topics, custom_data, flush_period, queue_depth.
 """
 
 from __future__ import annotations
 
 import ctypes
+import json
 import os
 import signal
 import subprocess
@@ -46,11 +52,12 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
-from symrl_msgs.srv import LoadPolicy
+from symrl_msgs.srv import LoadPolicy, Reset
 
 from symrl_common.node_main import StopFlag
 from symrl_learning.io.bags import BagError
@@ -83,10 +90,20 @@ class OnlineLearner(Recorder):
         """Parameters, checked before anything is created; returns the first batch's bag path."""
         p = {name: self.declare_parameter(name, default).value for name, default in (
             ("config", ""), ("preset", "small"), ("policy", ""), ("out", ""), ("batch_samples", 200),
-            ("data_rule", "recent"), ("recent_weight", 4.0), ("window_batches", 3), ("jobs", 1), ("nice", 10),
+            ("data_rule", "recent"), ("recent_weight", 4.0), ("window_batches", 3), ("warm_start", True), ("jobs", 1), ("nice", 10),
             ("max_batches", 0))}
         base = self.declare_parameter("base_bags", Parameter.Type.STRING_ARRAY).value or []
         physics = self.declare_parameter("judge_physics", Parameter.Type.STRING_ARRAY).value
+        starts = self.declare_parameter("starts", Parameter.Type.STRING_ARRAY).value or []
+        self.episode_samples = int(self.declare_parameter("episode_samples", 0).value)
+        self.rng = np.random.default_rng(int(self.declare_parameter("seed", 0).value))
+        try:
+            self.starts = [[float(v) for v in json.loads(s)] for s in starts if s]
+        except (ValueError, TypeError):
+            raise ValueError(f"parameter starts: give JSON state vectors, e.g. '[0.5, 0.0]'; got {starts}") from None
+        if self.episode_samples < 0 or (self.episode_samples and not self.starts):
+            raise ValueError("parameter episode_samples > 0 needs starts (the states to reset to)")
+        self.n_episode = 0
         for name in ("config", "policy", "out"):
             if not p[name]:
                 raise ValueError(f"parameter {name} is required")
@@ -98,7 +115,8 @@ class OnlineLearner(Recorder):
                              f"the config for {self.cfg.plant!r}")
         if p["data_rule"] not in DATA_RULES:
             raise ValueError(f"parameter data_rule must be one of {DATA_RULES}, got {p['data_rule']!r}")
-        self.settings = OnlineSettings(p["data_rule"], float(p["recent_weight"]), int(p["window_batches"]))
+        self.settings = OnlineSettings(p["data_rule"], float(p["recent_weight"]), int(p["window_batches"]),
+                                       bool(p["warm_start"]))
         if int(p["batch_samples"]) < 20 or int(p["jobs"]) < 1 or not 0 <= int(p["nice"]) <= 19:
             raise ValueError(f"batch_samples must be >= 20, jobs >= 1 and nice in 0..19; got "
                              f"{p['batch_samples']}, {p['jobs']}, {p['nice']}")
@@ -115,6 +133,7 @@ class OnlineLearner(Recorder):
         (self.out / "batches").mkdir(parents=True)
         self.history = self.out / "online.jsonl"
         self.batches: list[str] = []
+        self.batch_totals: list[int] = []  # samples seen when each batch ended
         self.n_batch = self.n_total = 0
         self.index = 1
         self.job = None  # (index, Popen, job file) of the relearn running now
@@ -123,6 +142,7 @@ class OnlineLearner(Recorder):
         self.relearns = 0
         self.done = False
         self.client = self.create_client(LoadPolicy, "load_policy")
+        self.reset_client = self.create_client(Reset, "reset")
         self.create_timer(0.2, self.on_poll)
         return str(self.out / "batches" / f"{self.index:04d}")
 
@@ -132,14 +152,27 @@ class OnlineLearner(Recorder):
             return  # collected all it was asked to; relearning what it has
         super().on_message(topic, raw, info)
         if topic.endswith("/measurement"):
+            self.n_episode += 1
+            if self.episode_samples and self.n_episode >= self.episode_samples:
+                self.reset_plant()
             self.n_batch += 1
             self.n_total += 1
             if self.n_batch >= self.batch_samples:
                 self.end_batch()
 
+    def reset_plant(self) -> None:
+        """A new episode from a start drawn from ``starts`` (simulators only; a rig runs free)."""
+        self.n_episode = 0
+        if self.reset_client.service_is_ready():
+            state = self.starts[int(self.rng.integers(len(self.starts)))]
+            self.reset_client.call_async(Reset.Request(state=state))
+        else:
+            self.get_logger().warn("no reset service: the episode goes on", throttle_duration_sec=10.0)
+
     def end_batch(self) -> None:
         closed = self.bag.path
         self.batches.append(str(closed))
+        self.batch_totals.append(self.n_total)
         if self.max_batches and len(self.batches) >= self.max_batches:
             self.bag.close()  # the last one: no new bag (close() is idempotent)
         else:
@@ -181,7 +214,9 @@ class OnlineLearner(Recorder):
         self.job = None
         self.relearns += 1
         result = job_file.with_name("result.json")
-        entry = {"batch": index, "samples": self.n_total, "wall_s": time.monotonic() - t0}
+        # samples: what the candidate was learnt from (every batch up to ``index``); seen: so far.
+        entry = {"batch": index, "samples": self.batch_totals[index - 1], "samples_seen": self.n_total,
+                 "wall_s": time.monotonic() - t0}
         if proc.returncode != 0 or not result.exists():
             err = job_file.with_name("error.txt")
             why = err.read_text().strip() if err.exists() else f"relearn exited {proc.returncode}"
@@ -220,10 +255,9 @@ class OnlineLearner(Recorder):
                if "candidate_reward" in entry else "")
             + (f"; candidate on the plant: {plant['reached']} of {plant['starts']} starts" if plant else "")
             + f"; {entry['wall_s']:.0f} s")
-        if self.max_batches and self.relearns >= self.max_batches:
-            self.done = True
-            return
         self.start_relearn()
+        if self.max_batches and len(self.batches) >= self.max_batches and self.job is None and not self.swapping:
+            self.done = True  # every batch collected and relearnt from
 
     def stop_relearn(self) -> None:
         if self.job is not None and self.job[1].poll() is None:

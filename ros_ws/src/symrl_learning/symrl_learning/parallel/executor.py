@@ -96,15 +96,11 @@ class ExecutorError(RuntimeError):
 
 
 # Dask's worker defaults cost our runs 26 % (1 worker) to 40 % (2) of wall time at the arm's demo
-# preset against the embedded engine (scripts/bench_scaleout.py): its statistical profiler samples
-# every thread's stack every 10 ms (the GIL, in code that is numpy calls on small arrays), and the
-# nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536, so glibc hands freed memory back at once
-# and takes it again on the next allocation. Our runs keep their memory flat without it. Workers
-# started by hand get the same with the environment in the README's cluster recipe.
-WORKER_CONFIG = {
-    "distributed.worker.profile.enabled": False,
-    "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1},
-}
+# preset against the embedded engine (scripts/bench_scaleout.py). Its statistical profiler samples
+# every thread's stack every 10 ms, competing for the GIL with runs that are numpy calls on small
+# arrays; with it off, 14 % and 27 %. The rest is not explained yet: the same run takes 10-15 % longer
+# inside a Dask worker than in a plain process (not the thread: measured alike on a second thread).
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 
 
 class DaskExecutor(InlineExecutor):

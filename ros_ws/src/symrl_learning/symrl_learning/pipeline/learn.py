@@ -171,8 +171,9 @@ def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor
 
 
 # --- 3, 4. value iteration and selection --------------------------------------
-def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor):
-    """Value iteration on the rows ``xi`` (those in value.domain), every V scored on ``model``.
+def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor, v_start=None):
+    """Value iteration on the rows ``xi`` (those in value.domain), every V scored on ``model``;
+    ``v_start``: V_0 of every run (default 0).
 
     Returns the table of every V-function (value_search.select), the index of the
     selected one, its selection figures, the row mask used and each run's figures.
@@ -184,12 +185,12 @@ def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor):
     log(f"value iteration on {int(keep.sum())} of {len(keep)} training rows"
         + (f" (value.domain {cfg.value_domain})" if cfg.value_domain else ""))
     seeds = [stage_seed(cfg.seed, 100 + r) for r in range(cfg.value.n_runs)]
-    results, vi_figures = run_value_iteration(cfg, model, xi[keep], executor, seeds)
+    results, vi_figures = run_value_iteration(cfg, model, xi[keep], executor, seeds, v_start)
     table, best = select(results)
     r_best, j_best, score_best, v_best = table[best]
     if not math.isfinite(score_best):
         raise LearnError("every V-function diverged on the symbolic model; no policy to select")
-    if v_best.get("kind") == "zero":
+    if v_best.get("kind") == "zero":  # (a warm start's V_0 is the V it started from: a fair candidate)
         raise LearnError("the best V-function is V_0 = 0; value iteration found nothing better")
     horizon = cfg.selection_horizon
     selection = {

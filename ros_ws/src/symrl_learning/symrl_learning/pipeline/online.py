@@ -8,7 +8,8 @@ One relearn, after each batch of closed-loop samples:
    ``HOLDOUT_FRACTION`` of rows is held out: the acceptance rule judges both
    models on it, data neither was fitted on;
 2. the process model refitted (the learn config's model search, as ``learn``);
-3. value iteration and selection on the new model (as ``learn``);
+3. value iteration and selection on the new model (as ``learn``), warm-started
+   from the current policy's V (``warm_start``; the populations start afresh);
 4. the candidate written as ``policies/NNNN.json`` (atomically), and judged by
    ``accept``: finite, a better selection reward on the new model than the
    current policy gets on that model, and a one-step error on the held-out rows
@@ -47,6 +48,7 @@ class OnlineSettings:
     data_rule: str = "recent"
     recent_weight: float = 4.0
     window_batches: int = 3
+    warm_start: bool = True  # value iteration starts from the current policy's V (else from 0)
 
     def __post_init__(self):
         if self.data_rule not in DATA_RULES:
@@ -119,7 +121,9 @@ def relearn(cfg: LearnConfig, base_bags, batch_bags, current_path, out_dir, inde
     tr, va = np.sort(order[:n_train]), np.sort(order[n_train:])
     train, val = data.subset(tr), data.subset(va)
     model, _ = fit_process_model(cfg, train, val, executor, weights=(w[tr], w[va]))
-    table, best, selection, _, _ = search_value(cfg, model, train.xi, executor)
+    current = load_policy(current_path) if current_path is not None else None
+    v_start = current.value if current is not None and settings.warm_start else None
+    table, best, selection, _, _ = search_value(cfg, model, train.xi, executor, v_start)
     v = SymbolicExpression.from_dict(table[best][3])
     provenance = {"online_batch": index, "batches": [str(b) for b in batch_bags], "base_bags": [str(b) for b in base_bags],
                   "config": cfg.source, "data": info, "seed": cfg.seed}
@@ -131,8 +135,7 @@ def relearn(cfg: LearnConfig, base_bags, batch_bags, current_path, out_dir, inde
     candidate = load_policy(path)  # exactly what the policy node will load
     figures = {"batch": index, "candidate": str(path), "candidate_reward": selection["cumulative_reward"],
                "candidate_rmse_held_out": one_step_rmse(candidate.policy.model, held_out), **info}
-    if current_path is not None:
-        current = load_policy(current_path)
+    if current is not None:
         figures.update(current=str(current_path),
                        current_reward=symbolic_score(current.policy, cfg.selection_outputs, cfg.selection_horizon,
                                                      plant_model=model),

@@ -68,7 +68,7 @@ def _rss_mb() -> float:
         return float("nan")
 
 
-def _vi_run(job, model, cfg: LearnConfig, xi):
+def _vi_run(job, model, cfg: LearnConfig, xi, v_start=None):
     """One value-iteration run: (run, [(iteration, score, V as a dict), ...], its figures).
 
     The figures: wall seconds, and the worker's resident memory after the first
@@ -89,7 +89,7 @@ def _vi_run(job, model, cfg: LearnConfig, xi):
         return SymbolicExpression.from_dict(reg.to_dict())
 
     out, rss = [], []
-    for j, v, _ in value_iteration(tr, s.gamma, s.n_iterations, fit_next):
+    for j, v, _ in value_iteration(tr, s.gamma, s.n_iterations, fit_next, v_start=v_start):
         policy = GreedyPolicy(lay, model, v, np.array(cfg.actions), reward, s.gamma, cfg.input_delay)
         out.append((j, symbolic_score(policy, cfg.selection_outputs, cfg.selection_horizon), v.to_dict()))
         if j:
@@ -99,13 +99,18 @@ def _vi_run(job, model, cfg: LearnConfig, xi):
     return r, out, figures
 
 
-def run_value_iteration(cfg: LearnConfig, model, xi: np.ndarray, executor, seeds):
-    """Every run's (iteration, score, V dict) list, by run index, and every run's figures (see _vi_run)."""
+def run_value_iteration(cfg: LearnConfig, model, xi: np.ndarray, executor, seeds, v_start=None):
+    """Every run's (iteration, score, V dict) list, by run index, and every run's figures (see _vi_run).
+
+    ``v_start``: every run's V_0 (a SymbolicExpression; default 0)."""
     results: dict[int, list] = {}
     figures: dict[int, dict] = {}
     best = -math.inf
     bar = progress_bar("value iteration runs", len(seeds))
-    runs = executor.map_unordered(_vi_run, list(enumerate(seeds)), dict(model=model, cfg=cfg, xi=xi))
+    shared = dict(model=model, cfg=cfg, xi=xi)
+    if v_start is not None:  # only then: the shared data of a plain learn stay as they were
+        shared["v_start"] = v_start
+    runs = executor.map_unordered(_vi_run, list(enumerate(seeds)), shared)
     with bar, contextlib.closing(runs):
         for r, out, fig in runs:
             results[r] = out

@@ -1,0 +1,195 @@
+#!/usr/bin/env python3
+"""Learning while controlling (issue: online), adaptation figures: a policy learnt on the nominal arm
+adapted to an arm off nominal from closed-loop batches, judged on the changed plant from the 16 paper
+starts (reach pi/4 within 5 s and stay).
+
+  source scripts/env.sh
+  python scripts/bench_online.py --policy out/arm/learn/policy.json --bag out/arm/bag [--physics m=0.066]
+  python scripts/bench_online.py --from-nothing 400 [--physics m=0.066]   # a short excitation first
+
+The loop is the online learner's (pipeline/online.py: relearn, accept), the collection its
+closed loop on the plant's simulation model: per batch, episodes of ``--episode-s`` from starts drawn
+at random (a simulator may reset between episodes), the current policy's decisions with an epsilon of
+random actions (the policy node's ``exploration``). In lockstep the ROS loop gives the same
+trajectories bit for bit (tests/test_arm_story.py), so this measures what the online node would learn,
+without its wall time on the ROS side. Printed per batch: samples so far, the held-out one-step errors,
+the candidate's and the current policy's rewards on the new model, swapped or not, and the current
+policy's starts reached and median steady-state error on the changed plant, with the relearn's wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from ament_index_python.packages import get_package_share_directory
+from rclpy.serialization import serialize_message
+from symrl_msgs.msg import Measurement
+
+from symrl_learning.core.policy import Greedy
+from symrl_learning.core.rollout import PhysicalPlant, rollout
+from symrl_learning.io.bags import BagWriter
+from symrl_learning.io.excitation_protocol import parse_protocol
+from symrl_learning.io.learn_config import load_config
+from symrl_learning.io.policy_file import load_policy
+from symrl_learning.parallel import make_executor
+from symrl_learning.pipeline.evaluation import evaluate_starts
+from symrl_learning.pipeline.learn import learn
+from symrl_learning.pipeline.online import DATA_RULES, OnlineSettings, accept, relearn
+from symrl_plants.specs import parse_physics, spec_of
+
+
+class Explore:
+    """The greedy policy with an epsilon of random actions of its set (as the policy node's exploration)."""
+
+    def __init__(self, policy, epsilon: float, rng):
+        self.inner, self.epsilon, self.rng = Greedy(policy), epsilon, rng
+        self.actions = np.asarray(policy.actions, dtype=float)
+        self.layout, self.input_delay = policy.layout, policy.input_delay
+
+    def decide(self, window):
+        d = self.inner.decide(window)
+        flip = self.rng.random(len(d.u)) < self.epsilon
+        d.u[flip] = self.rng.choice(self.actions, int(flip.sum()))
+        return d
+
+
+def write_batch(path: Path, run, names, ts: float, plant: str) -> int:
+    """The runs as Measurement messages, as plant_sim publishes them (step since the reset, u_applied)."""
+    t_ns, n = 0, 0
+    with BagWriter(path, {"plant": plant, "protocol": "online"}) as bag:
+        bag.add_topic("/measurement", "symrl_msgs/msg/Measurement")
+        for i in range(len(run)):
+            for k in range(run.y.shape[1]):
+                msg = Measurement(step=k, names=list(names), y=[float(v) for v in run.y[i, k]],
+                                  u_applied=float(run.u[i, k - 1]) if k else 0.0)
+                t_ns += int(ts * 1e9)
+                bag.write("/measurement", t_ns, serialize_message(msg))
+                n += 1
+    return n
+
+
+def excite(path: Path, plant, n_samples: int, seed: int) -> int:
+    """A short excitation (the arm protocol's first two kinds of segment, halved to n_samples) on the plant."""
+    half = n_samples // 2 - 1
+    proto = parse_protocol({"format": "symrl.protocol/1", "name": "arm_short", "plant": plant.name, "seed": seed,
+                            "segments": [{"type": "random_every_step", "steps": half},
+                                         {"type": "random_held", "steps": half, "hold": 20}]}, "<bench>", seed)
+    t_ns, n = 0, 0
+    with BagWriter(path, {"plant": plant.name, "protocol": proto.name}) as bag:
+        bag.add_topic("/measurement", "symrl_msgs/msg/Measurement")
+        for ep in proto.episodes:
+            x = plant.check_state(plant.default_state if ep.reset in (None, "default") else ep.reset)
+            history, u_applied = [], 0.0
+            for k in range(ep.steps + 1):
+                y = plant.output(x)
+                history.append(y)
+                msg = Measurement(step=k, names=list(plant.output_names), y=[float(v) for v in y], u_applied=u_applied)
+                bag.write("/measurement", t_ns, serialize_message(msg))
+                t_ns += int(plant.ts * 1e9)
+                n += 1
+                if k < ep.steps:
+                    u_applied = plant.saturate(ep.input_for(k, plant.output_names, history))
+                    x = plant.step(x, u_applied)
+    return n
+
+
+def judge(plant, cfg, path):
+    res, _ = evaluate_starts(plant, load_policy(path).policy, cfg.check_states, cfg.check_duration_s,
+                             cfg.check_tolerance, plant_delay=cfg.input_delay)
+    return sum(r.reached for r in res), float(np.median([r.steady_state_error for r in res]))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--policy", help="the nominal policy (e.g. the demo's)")
+    ap.add_argument("--from-nothing", type=int, metavar="N", help="no policy: N samples of excitation on the "
+                    "changed plant, learnt at the preset, then the loop (count toward --max-samples)")
+    ap.add_argument("--bag", action="append", default=[], help="the recording it was learnt from (base bags)")
+    ap.add_argument("--physics", action="append", default=[], help="KEY=VALUE of the changed plant (default m=0.066)")
+    ap.add_argument("--config", default=str(Path(get_package_share_directory("symrl_learning")) / "config" / "learn_arm.yaml"))
+    ap.add_argument("--preset", default="small")
+    ap.add_argument("--batch-samples", type=int, default=200)
+    ap.add_argument("--max-samples", type=int, help="closed-loop samples in all (default 600; --from-nothing: 1000 "
+                    "with the excitation)")
+    ap.add_argument("--episode-s", type=float, default=5.0)
+    ap.add_argument("--exploration", type=float, default=0.1)
+    ap.add_argument("--rule", choices=DATA_RULES, default="recent")
+    ap.add_argument("--recent-weight", type=float, default=4.0)
+    ap.add_argument("--cold", action="store_true", help="value iteration from 0, not from the current V")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", help="write the curve here")
+    args = ap.parse_args()
+    if bool(args.policy) == bool(args.from_nothing):
+        ap.error("give --policy (adaptation) or --from-nothing N")
+    args.max_samples = args.max_samples or (1000 if args.from_nothing else 600)
+    cfg = load_config(args.config, args.preset)
+    physics = parse_physics(cfg.plant, args.physics or ["m=0.066"])
+    plant = spec_of(cfg.plant).simulator(**physics)
+    rng = np.random.default_rng(args.seed)
+    ep_steps = int(round(args.episode_s / cfg.ts))
+    per_batch = max(1, args.batch_samples // (ep_steps + 1))
+    settings = OnlineSettings(args.rule, args.recent_weight, warm_start=not args.cold)
+    keep = tempfile.TemporaryDirectory()
+    samples = 0
+    if args.from_nothing:
+        bag = Path(keep.name) / "excitation"
+        samples = excite(bag, plant, args.from_nothing, args.seed)
+        learn([bag], cfg, Path(keep.name) / "initial", args.jobs)
+        args.policy, args.bag = str(Path(keep.name) / "initial" / "policy.json"), [str(bag)]
+        print(f"from nothing: {samples} samples of excitation on the changed plant, learnt at preset {args.preset}",
+              flush=True)
+    current = str(Path(args.policy).resolve())
+    reached, sse = judge(plant, cfg, current)
+    print(f"plant {cfg.plant} with {physics}; preset {args.preset}, rule {args.rule}, "
+          f"{'cold' if args.cold else 'warm'} V, batches of {per_batch} x {ep_steps + 1} samples, "
+          f"epsilon {args.exploration}, seed {args.seed}", flush=True)
+    print(f"batch 0: {samples} samples, {'the excitation' if args.from_nothing else 'nominal'} policy: {reached}/16 "
+          f"starts, median steady-state error {sse:.3f} rad", flush=True)
+    curve = [{"batch": 0, "samples": samples, "reached": reached, "sse": sse}]
+    batches, t0 = [], time.monotonic()
+    with tempfile.TemporaryDirectory() as tmp, make_executor(args.jobs) as executor:
+        out = Path(tmp)
+        b = 0
+        while samples + per_batch * (ep_steps + 1) <= args.max_samples:
+            b += 1
+            # Starts at rest anywhere on the circle (a simulator may reset between episodes).
+            starts = np.column_stack([rng.uniform(-np.pi, np.pi, per_batch), np.zeros(per_batch)])
+            run = rollout(PhysicalPlant(plant), Explore(load_policy(current).policy, args.exploration, rng),
+                          starts, ep_steps)
+            samples += write_batch(out / f"batch_{b:04d}", run, cfg.layout.outputs, cfg.ts, cfg.plant)
+            batches.append(out / f"batch_{b:04d}")
+            t = time.monotonic()
+            fig = relearn(cfg, args.bag, batches, current, out, b, executor, settings)
+            wall = time.monotonic() - t
+            ok, why = accept(fig)
+            if ok:
+                current = fig["candidate"]
+            reached, sse = judge(plant, cfg, current)
+            row = {"batch": b, "samples": samples, "swapped": ok, "why": why, "reached": reached, "sse": sse,
+                   "relearn_s": wall, **{k: fig.get(k) for k in ("candidate_reward", "current_reward",
+                                                                  "candidate_rmse_held_out", "current_rmse_held_out")}}
+            curve.append(row)
+            print(f"batch {b}: {samples} samples, held-out error {fig['candidate_rmse_held_out']:.3g} "
+                  f"(current {fig['current_rmse_held_out']:.3g}), candidate reward {fig['candidate_reward']:.4g} "
+                  f"(current {fig['current_reward']:.4g}): {'SWAPPED' if ok else 'kept'}; "
+                  f"{reached}/16 starts, median steady-state error {sse:.3f} rad; relearn {wall:.0f} s", flush=True)
+    first = next((r for r in curve if r["reached"] == 16), None)
+    print(f"16/16 after {first['samples']} closed-loop samples" if first else
+          f"16/16 not reached within {samples} samples (best {max(r['reached'] for r in curve)}/16)",
+          f"(target: 16/16 within {'1000 samples in all' if args.from_nothing else '600 samples'}); "
+          f"total {time.monotonic() - t0:.0f} s", flush=True)
+    keep.cleanup()
+    if args.json:
+        Path(args.json).write_text(json.dumps(curve, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
