@@ -37,9 +37,10 @@ from symrl_learning.io.bags import BagWriter
 from symrl_learning.io.excitation_protocol import parse_protocol
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.io.policy_file import load_policy
+from symrl_learning.io.yamlfile import read_yaml
 from symrl_learning.parallel import make_executor
 from symrl_learning.pipeline.evaluation import evaluate_starts
-from symrl_learning.pipeline.learn import learn
+from symrl_learning.pipeline.learn import LearnError, learn
 from symrl_learning.pipeline.online import DATA_RULES, OnlineSettings, accept, relearn
 from symrl_plants.specs import parse_physics, spec_of
 
@@ -74,12 +75,16 @@ def write_batch(path: Path, run, names, ts: float, plant: str) -> int:
     return n
 
 
-def excite(path: Path, plant, n_samples: int, seed: int) -> int:
-    """A short excitation (the arm protocol's first two kinds of segment, halved to n_samples) on the plant."""
-    half = n_samples // 2 - 1
+def excite(path: Path, plant, n_samples: int, seed: int, paper_protocol: Path) -> int:
+    """The paper's arm protocol shrunk to about n_samples: a quarter random every step, a quarter
+    held, half free runs from its 14 starts (the rows value iteration's domain keeps)."""
+    free = next(s for s in read_yaml(paper_protocol, ValueError, "protocol")["segments"] if s["type"] == "free_runs")
+    states = free["initial_states"]
     proto = parse_protocol({"format": "symrl.protocol/1", "name": "arm_short", "plant": plant.name, "seed": seed,
-                            "segments": [{"type": "random_every_step", "steps": half},
-                                         {"type": "random_held", "steps": half, "hold": 20}]}, "<bench>", seed)
+                            "segments": [{"type": "random_every_step", "steps": n_samples // 4 - 1},
+                                         {"type": "random_held", "steps": n_samples // 4 - 1, "hold": 20},
+                                         {"type": "free_runs", "steps": n_samples // 2 // len(states) - 1, "u": 0.0,
+                                          "initial_states": states}]}, "<bench>", seed)
     t_ns, n = 0, 0
     with BagWriter(path, {"plant": plant.name, "protocol": proto.name}) as bag:
         bag.add_topic("/measurement", "symrl_msgs/msg/Measurement")
@@ -140,7 +145,7 @@ def main() -> int:
     samples = 0
     if args.from_nothing:
         bag = Path(keep.name) / "excitation"
-        samples = excite(bag, plant, args.from_nothing, args.seed)
+        samples = excite(bag, plant, args.from_nothing, args.seed, Path(args.config).with_name("protocol_arm.yaml"))
         learn([bag], cfg, Path(keep.name) / "initial", args.jobs)
         args.policy, args.bag = str(Path(keep.name) / "initial" / "policy.json"), [str(bag)]
         print(f"from nothing: {samples} samples of excitation on the changed plant, learnt at preset {args.preset}",
@@ -166,7 +171,11 @@ def main() -> int:
             samples += write_batch(out / f"batch_{b:04d}", run, cfg.layout.outputs, cfg.ts, cfg.plant)
             batches.append(out / f"batch_{b:04d}")
             t = time.monotonic()
-            fig = relearn(cfg, args.bag, batches, current, out, b, executor, settings)
+            try:
+                fig = relearn(cfg, args.bag, batches, current, out, b, executor, settings)
+            except LearnError as err:  # as the online node does: the current policy stays
+                print(f"batch {b}: {samples} samples, relearn failed ({err}): kept", flush=True)
+                continue
             wall = time.monotonic() - t
             ok, why = accept(fig)
             if ok:
@@ -181,7 +190,8 @@ def main() -> int:
                   f"(current {fig['current_reward']:.4g}): {'SWAPPED' if ok else 'kept'}; "
                   f"{reached}/16 starts, median steady-state error {sse:.3f} rad; relearn {wall:.0f} s", flush=True)
     first = next((r for r in curve if r["reached"] == 16), None)
-    print(f"16/16 after {first['samples']} closed-loop samples" if first else
+    print(f"16/16 after {first['samples']} samples{' in all (the excitation included)' if args.from_nothing else ' of closed loop'}"
+          if first else
           f"16/16 not reached within {samples} samples (best {max(r['reached'] for r in curve)}/16)",
           f"(target: 16/16 within {'1000 samples in all' if args.from_nothing else '600 samples'}); "
           f"total {time.monotonic() - t0:.0f} s", flush=True)
