@@ -93,9 +93,12 @@ def value_iteration(
     bounds, so the clip removes only what cannot be true.
     """
     lo, hi = value_bounds(tr, gamma) if clip else (-np.inf, np.inf)
-    v0 = ZeroValue() if v_start is None else v_start
-    yield 0, v0, float("nan")
-    v_at_next = _at_next(v0, tr, lo, hi, np.zeros(len(tr.xi)))
+    if v_start is None:  # V_0 = 0 exactly (not clipped: the paper's start)
+        yield 0, ZeroValue(), float("nan")
+        v_at_next = np.zeros(len(tr.xi_next))
+    else:
+        yield 0, v_start, float("nan")
+        v_at_next = _at_next(v_start, tr, lo, hi, tr.rewards.max(axis=1))
     for j in range(1, n_iterations + 1):
         targets = bellman_targets(tr, v_at_next, gamma)
         v = fit_next(tr.xi, targets, j)

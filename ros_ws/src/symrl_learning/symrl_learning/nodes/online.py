@@ -53,18 +53,13 @@ import time
 from pathlib import Path
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from symrl_msgs.srv import LoadPolicy, Reset
 
-from symrl_common.node_main import StopFlag
-from symrl_learning.io.bags import BagError
 from symrl_learning.io.jsonfile import read_json, write_json_atomic
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.io.policy_file import load_policy
-from symrl_learning.nodes.recorder import Recorder, drain
+from symrl_learning.nodes.recorder import Recorder, run
 from symrl_learning.pipeline.online import DATA_RULES, OnlineSettings, accept, append_history
 from symrl_plants.specs import parse_physics
 
@@ -259,6 +254,9 @@ class OnlineLearner(Recorder):
         if self.max_batches and len(self.batches) >= self.max_batches and self.job is None and not self.swapping:
             self.done = True  # every batch collected and relearnt from
 
+    def before_close(self) -> None:
+        self.stop_relearn()
+
     def stop_relearn(self) -> None:
         if self.job is not None and self.job[1].poll() is None:
             self.job[1].kill()
@@ -266,34 +264,7 @@ class OnlineLearner(Recorder):
 
 
 def main(args=None):
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = StopFlag()
-    node = None
-    code = 0
-    try:
-        node = OnlineLearner()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while not stop() and rclpy.ok() and not node.done:
-            executor.spin_once(timeout_sec=0.1)
-        drain(executor, node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, OSError) as err:  # bad parameters or files; BagError is both
-        print(f"online: {err}", file=sys.stderr, flush=True)
-        code = 2
-    finally:
-        if node is not None:
-            node.stop_relearn()
-            try:
-                node.close()
-            except BagError as err:
-                print(f"online: {err}", file=sys.stderr, flush=True)
-                code = 1
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        raise SystemExit(code)
+    run(OnlineLearner, "online", bad_input_code=2, args=args)
 
 
 if __name__ == "__main__":

@@ -199,6 +199,11 @@ class Recorder(Node):
         self.bag = new
         return closed
 
+    done = False  # a node built on the recorder sets it to stop on its own
+
+    def before_close(self) -> None:
+        """Called once the spinning has ended, before the bag is closed."""
+
     def close(self) -> None:
         try:
             self.bag.close()
@@ -218,6 +223,11 @@ def drain(executor, node: Recorder, quiet_s=0.05, limit_s=1.0) -> None:
 
 
 def main(args=None):
+    run(Recorder, "recorder", bad_input_code=1, args=args)
+
+
+def run(make_node, name: str, bad_input_code: int, args=None) -> None:
+    """Spin a recorder (or a node built on it) until SIGINT/SIGTERM or its ``done``, then close the bag."""
     # Our own signal handlers: rclpy's would shut the context down at once,
     # before the queued messages are taken and the bag is closed.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -225,23 +235,24 @@ def main(args=None):
     node = None
     code = 0
     try:
-        node = Recorder()
+        node = make_node()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while not stop() and rclpy.ok():
+        while not stop() and rclpy.ok() and not node.done:
             executor.spin_once(timeout_sec=0.1)
         drain(executor, node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, OSError) as err:  # BagError is both
-        print(f"recorder: {err}", file=sys.stderr, flush=True)
-        code = 1
+    except (ValueError, OSError) as err:  # bad parameters or files; BagError is both
+        print(f"{name}: {err}", file=sys.stderr, flush=True)
+        code = bad_input_code
     finally:
         if node is not None:
+            node.before_close()
             try:
                 node.close()
             except BagError as err:
-                print(f"recorder: {err}", file=sys.stderr, flush=True)
+                print(f"{name}: {err}", file=sys.stderr, flush=True)
                 code = 1
             node.destroy_node()
         rclpy.try_shutdown()
