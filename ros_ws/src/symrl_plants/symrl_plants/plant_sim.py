@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -42,6 +43,7 @@ from symrl_plants.dynamics import Plant
 from symrl_plants.specs import make_plant, parse_physics
 
 MODES = ("realtime", "lockstep")
+START_GRACE_S = 0.5  # lockstep: after the subscribers have matched, before step 0 (see on_lockstep_start_check)
 
 
 def time_msg(seconds: float) -> Time:
@@ -96,6 +98,7 @@ class PlantSim(Node):
             self.started = False
             self.timeout_timer = self.create_timer(self.lockstep_timeout, self.on_lockstep_timeout)
             self.timeout_timer.cancel()
+            self.matched_since = None
             self.start_timer = self.create_timer(0.01, self.on_lockstep_start_check)
         changed = {k: v for k, v in overrides.items() if k != "substeps"}
         self.get_logger().info(
@@ -158,7 +161,16 @@ class PlantSim(Node):
             self._publish()
 
     def on_lockstep_start_check(self) -> None:
+        # Matched on our side is not yet matched on the subscriber's: a volatile reader that
+        # completes its side after the first samples went out never gets them (a recorder's bag
+        # began at step 5 under load, 1 in about 4 test runs). Step 0 waits START_GRACE_S more.
+        now = time.monotonic()
         if self.pub.get_subscription_count() < self.wait_for_subscribers:
+            self.matched_since = None
+            return
+        if self.matched_since is None:
+            self.matched_since = now
+        if now - self.matched_since < START_GRACE_S:
             return
         with self.lock:
             self.start_timer.cancel()
