@@ -12,6 +12,7 @@ import json
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -61,6 +62,15 @@ def plant(ros_domain_module, tmp_path_factory):
     proc.wait(10)
 
 
+def wait_for_recorder(tmp, timeout_s=30.0):
+    """Until the recorder's log says it records, then 2 s more for the match to complete."""
+    log = tmp / "logs" / "recorder.log"
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and not (log.exists() and "recording" in log.read_text()):
+        time.sleep(0.1)
+    time.sleep(2.0)
+
+
 @pytest.fixture(scope="module")
 def learnt(plant):
     tmp, proc = plant
@@ -70,6 +80,10 @@ def learnt(plant):
     with NodeGroup(tmp / "logs") as group:
         rec = group.start("recorder", [executable("symrl_learning", "recorder"),
                                        *ros_args(output=str(bag), custom_data=["plant=my_pendulum"])])
+        # The template plant does not wait for subscribers (plant_sim does): give the recorder's side of
+        # the match time to complete before the protocol's first step, as the README says (under load
+        # a bag once began at step 100).
+        wait_for_recorder(tmp)
         exc = group.start("excitation", [executable("symrl_learning", "excitation"),
                                          *ros_args(protocol=str(tmp / "protocol.yaml"), mode="lockstep")],
                           expect_exit=True)
