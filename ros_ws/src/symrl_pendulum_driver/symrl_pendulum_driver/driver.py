@@ -31,9 +31,12 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
+
+from symrl_common.node_main import StopFlag
 
 # The control path uses the QoS every symrl node uses, so a policy cannot tell
 # the driver from the simulator.
@@ -306,7 +309,11 @@ class PendulumDriver(LifecycleNode):
 def main(args=None) -> int:
     # `kill -USR1 <pid>` prints every thread's stack: what an operator needs when a node hangs.
     faulthandler.register(signal.SIGUSR1, all_threads=True)
-    rclpy.init(args=args)
+    # Our own SIGINT/SIGTERM handlers: rclpy's shut the context down from the
+    # handler, and an executor building its next wait set then dies with
+    # RCLError instead of ending the spin (seen under load).
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopFlag()
     node = None
     try:
         try:
@@ -316,7 +323,8 @@ def main(args=None) -> int:
             return 2
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        while not stop() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

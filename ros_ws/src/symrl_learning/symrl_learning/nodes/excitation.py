@@ -25,9 +25,11 @@ import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
 
+from symrl_common.node_main import StopFlag
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 from symrl_learning.io.excitation_protocol import ExcitationProtocolError, load_protocol
 
@@ -149,13 +151,18 @@ class Excitation(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
+    # Our own signal handlers, as every symrl node: rclpy's shut the context down
+    # under a running spin_once (see node_main).
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopFlag()
     node = None
     code = 0
     try:
         node = Excitation()
-        while rclpy.ok() and node.exit_code is None:
+        while rclpy.ok() and node.exit_code is None and not stop():
             rclpy.spin_once(node, timeout_sec=0.1)
+        if stop():
+            raise KeyboardInterrupt
         code = node.exit_code if node.exit_code is not None else 1
         # Let the last command leave before the process ends.
         rclpy.spin_once(node, timeout_sec=0.05)
