@@ -7,7 +7,7 @@
 
 1. the arm at the ``demo`` preset on one bag with the embedded engine at 1 and
    2 jobs and with Dask (a LocalCluster started by learn, ``--scheduler
-   local:N``) at 1 and 2 workers: wall time, Dask's overhead at the same
+   local:N``) at 1 and 2 workers, in ``--repeat`` interleaved rounds: median wall time, Dask's overhead at the same
    worker count (target <= 5 %), the speed-up of 2 workers over 1 (target
    >= 1.8x), and whether the four runs wrote the same bytes;
 2. memory: every process of a run sampled every 0.2 s (peak RSS per worker
@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -96,6 +97,8 @@ def main():
     ap.add_argument("--bag", action="append", default=[], help="arm bags (three; default: record them)")
     ap.add_argument("--preset", default="demo")
     ap.add_argument("--skip-paper", action="store_true", help="leave out step 4 (about 3 minutes)")
+    ap.add_argument("--skip-growth", action="store_true", help="leave out step 3 (about 4 minutes)")
+    ap.add_argument("--repeat", type=int, default=2, help="rounds of the four runs of step 1 (medians)")
     args = ap.parse_args()
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
@@ -108,31 +111,40 @@ def main():
         bags = [collect(out / f"rec{s}", "arm", share / "protocol_arm.yaml", "arm_paper", s) for s in range(3)]
     print(f"bags: {[str(b) for b in bags]}; preset {args.preset}; {os.cpu_count()} cores", flush=True)
 
-    runs = {}
-    for name, engine in (("embedded 1", ["--jobs", "1"]), ("embedded 2", ["--jobs", "2"]),
-                         ("dask 1", ["--scheduler", "local:1"]), ("dask 2", ["--scheduler", "local:2"])):
-        runs[name] = run_learn(bags[:1], cfg, args.preset, out / name.replace(" ", "_"), engine)
-        r = runs[name]
-        print(f"{name:11s}: {r['wall_s']:6.1f} s wall (learn {r['learn_s']:.1f} s); peak RSS learn "
-              f"{r['learn_peak_mb']:.0f} MB, worst worker process {r['worker_peak_mb'] or 0:.0f} MB; "
-              f"{vi_memory(r['summary'])}", flush=True)
+    # Rounds interleave the four engines, so that a slow spell of the shared machine falls on all of
+    # them; the figures below are medians over the rounds.
+    engines = (("embedded 1", ["--jobs", "1"]), ("embedded 2", ["--jobs", "2"]),
+               ("dask 1", ["--scheduler", "local:1"]), ("dask 2", ["--scheduler", "local:2"]))
+    rounds: dict[str, list] = {name: [] for name, _ in engines}
+    for k in range(args.repeat):
+        for name, engine in engines:
+            r = run_learn(bags[:1], cfg, args.preset, out / f"{name.replace(' ', '_')}_r{k}", engine)
+            rounds[name].append(r)
+            print(f"round {k + 1} {name:11s}: {r['wall_s']:6.1f} s wall (learn {r['learn_s']:.1f} s); peak RSS learn "
+                  f"{r['learn_peak_mb']:.0f} MB, worst worker process {r['worker_peak_mb'] or 0:.0f} MB; "
+                  f"{vi_memory(r['summary'])}", flush=True)
+    wall = {name: statistics.median(r["wall_s"] for r in rs) for name, rs in rounds.items()}
+    runs = {name: rs[0] for name, rs in rounds.items()}
     ref = runs["embedded 1"]["out"]
-    print(f"same bytes ({', '.join(ARTIFACTS)}) in all four runs: "
-          f"{all(same_bytes(ref, r['out']) for r in runs.values())}")
+    every = [r for rs in rounds.values() for r in rs]
+    print(f"same bytes ({', '.join(ARTIFACTS)}) in all {len(every)} runs: "
+          f"{all(same_bytes(ref, r['out']) for r in every)}")
+    print("median wall over " + f"{args.repeat} round(s): " + ", ".join(f"{n} {w:.1f} s" for n, w in wall.items()))
     for n in (1, 2):
-        e, d = runs[f"embedded {n}"]["wall_s"], runs[f"dask {n}"]["wall_s"]
+        e, d = wall[f"embedded {n}"], wall[f"dask {n}"]
         print(f"Dask overhead at {n} worker(s): {100 * (d / e - 1):+.1f} % (target <= 5 %)")
     for eng in ("embedded", "dask"):
-        sp = runs[f"{eng} 1"]["wall_s"] / runs[f"{eng} 2"]["wall_s"]
+        sp = wall[f"{eng} 1"] / wall[f"{eng} 2"]
         print(f"{eng}: 2 workers {sp:.2f}x faster than 1 (target >= 1.8x)")
 
-    three = run_learn(bags, cfg, args.preset, out / "embedded_2_3x", ["--jobs", "2"])
-    one = runs["embedded 2"]
-    rows1, rows3 = one["summary"]["data"]["rows"], three["summary"]["data"]["rows"]
-    print(f"3x the rows ({rows1} -> {rows3}, x{rows3 / rows1:.2f}): time x{three['wall_s'] / one['wall_s']:.2f}, "
-          f"worst worker RSS {one['worker_peak_mb']:.0f} -> {three['worker_peak_mb']:.0f} MB "
-          f"(x{three['worker_peak_mb'] / one['worker_peak_mb']:.2f}); {vi_memory(three['summary'])} "
-          "(target: at most linear in rows)")
+    if not args.skip_growth:
+        three = run_learn(bags, cfg, args.preset, out / "embedded_2_3x", ["--jobs", "2"])
+        one = runs["embedded 2"]
+        rows1, rows3 = one["summary"]["data"]["rows"], three["summary"]["data"]["rows"]
+        print(f"3x the rows ({rows1} -> {rows3}, x{rows3 / rows1:.2f}): time x{three['wall_s'] / one['wall_s']:.2f}, "
+              f"worst worker RSS {one['worker_peak_mb']:.0f} -> {three['worker_peak_mb']:.0f} MB "
+              f"(x{three['worker_peak_mb'] / one['worker_peak_mb']:.2f}); {vi_memory(three['summary'])} "
+              "(target: at most linear in rows)")
 
     if not args.skip_paper:
         # Paper-size tasks: 2 model runs and 2 value-iteration runs at the paper's settings.

@@ -6,8 +6,10 @@ batch bags and relearns after each batch (small preset) in a child process;
 the candidates it accepts are swapped into the running policy node. Asserted:
 the batch holds every sample the loop produced, in order; the relearn's
 decision is in online.jsonl with its figures, and the swapped candidate is
-the one the policy node runs; the acceptance rule refuses what it should; a
-killed online learner leaves the policy node controlling.
+the one the policy node runs; a candidate with a non-finite V offered to the
+running policy node is refused and the swapped policy keeps controlling; the
+acceptance rule refuses what it should; a killed online learner leaves the
+policy node controlling.
 """
 
 import json
@@ -53,13 +55,53 @@ def online_cmd(out, policy, bag, **extra):
                       base_bags=[str(bag)], out=str(out), batch_samples=300, **extra)]
 
 
-def test_relearns_beside_the_live_loop_and_swaps_what_it_accepts(ros_domain, first_policy, tmp_path):
+def offer_bad_candidate(context, good: Path, tmp_path) -> tuple:
+    """Offer the running policy node a candidate whose V is not finite, as a broken learner would.
+
+    Returns the service's answer and the sources of the commands heard for a second after it."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from symrl_msgs.msg import Command
+    from symrl_msgs.srv import LoadPolicy
+
+    from symrl_common.qos import COMMAND_QOS
+
+    doc = json.loads(good.read_text())
+    doc["value"]["coef"][0] = float("nan")
+    bad = tmp_path / "bad_candidate.json"
+    bad.write_text(json.dumps(doc))  # Python writes NaN; strict JSON readers must refuse it
+    node = Node("bad_learner", context=context)
+    heard = []
+    node.create_subscription(Command, "command", lambda m: heard.append(m.source), COMMAND_QOS)
+    client = node.create_client(LoadPolicy, "load_policy")
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    try:
+        assert client.wait_for_service(timeout_sec=10.0)
+        future = client.call_async(LoadPolicy.Request(path=str(bad)))
+        ex.spin_until_future_complete(future, timeout_sec=10.0)
+        heard.clear()
+        deadline = time.monotonic() + 1.0
+        while time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        return future.result(), heard
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+
+
+def test_relearns_beside_the_live_loop_and_swaps_what_it_accepts(rclpy_context, first_policy, tmp_path):
     _, bag, policy = first_policy
     out = tmp_path / "online"
     with NodeGroup(tmp_path / "logs") as group:
         online = group.start("online", online_cmd(out, policy, bag, max_batches=1), expect_exit=True)
         start_loop(group, policy)
         assert group.wait(online, timeout_s=400) == 0, group.tail(online)
+        # A deliberately bad candidate is refused and the swapped one keeps controlling.
+        swapped = Path(json.loads((out / "online.jsonl").read_text().splitlines()[-1])["candidate"])
+        answer, heard = offer_bad_candidate(rclpy_context, swapped, tmp_path)
+        assert answer is not None and not answer.success and "NaN" in answer.message, answer
+        assert len(heard) > 5 and set(heard) == {"policy"}, heard  # the loop goes on, the policy's own commands
         policy_log = (tmp_path / "logs" / "policy.log").read_text()
     history = [json.loads(line) for line in (out / "online.jsonl").read_text().splitlines()]
     assert [h["batch"] for h in history] == [1]

@@ -95,12 +95,22 @@ class ExecutorError(RuntimeError):
     """The executor itself failed (a lost scheduler), not a job; the message says where."""
 
 
-# Dask's worker defaults cost our runs 26 % (1 worker) to 40 % (2) of wall time at the arm's demo
-# preset against the embedded engine (scripts/bench_scaleout.py). Its statistical profiler samples
-# every thread's stack every 10 ms, competing for the GIL with runs that are numpy calls on small
-# arrays; with it off, 14 % and 27 %. The rest is not explained yet: the same run takes 10-15 % longer
-# inside a Dask worker than in a plain process (not the thread: measured alike on a second thread).
-WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+# Dask's defaults wake every worker and the scheduler many times a second for the dashboard's sake:
+# the statistical profiler samples every thread's stack every 10 ms, the event loop checks its own
+# health every 20 ms, the system monitor samples psutil every 500 ms, the memory monitor every 100 ms.
+# Each wake takes the GIL from a run that is numpy calls on small arrays. Measured at the arm's demo
+# preset (scripts/bench_scaleout.py): with the defaults, Dask cost 26 % (1 worker) and 40 % (2) of wall
+# time against the embedded engine; with the profiler off, 14 % and 27 %, and a run's own CPU time was
+# 5-10 % higher in the worker than inline (15.5/14.0/14.5 s against 13.8/12.7/13.2 s, same seeds). With
+# the slower ticks below the same runs took 14.3/13.6/12.9 s. These settings change no result; they
+# go to LocalCluster's workers (local:N); workers started by hand take them as DASK_* environment
+# variables (README, "Learning on a Dask cluster").
+WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 class DaskExecutor(InlineExecutor):
