@@ -135,23 +135,19 @@ def problems(seed: int):
 
 
 def least_squares_peer(Xt, yt, Xv, yv, basis=None):
+    from symrl_learning.learners.least_squares import solve
+
     t0 = time.perf_counter()
-    B = (lambda X: np.column_stack([np.ones(len(X)), X])) if basis is None else basis
-    Bt = B(Xt)
-    scale = np.linalg.norm(Bt, axis=0)
-    scale[scale == 0] = 1.0  # column scaling: the polynomial bases are badly conditioned
-    coef, *_ = np.linalg.lstsq(Bt / scale, yt, rcond=None)
-    return rmse((B(Xv) / scale) @ coef, yv), time.perf_counter() - t0
+    B = (lambda X: X) if basis is None else basis  # solve() adds the constant
+    intercept, coef = solve(B(Xt), yt)
+    return rmse(intercept + B(Xv) @ coef, yv), time.perf_counter() - t0
 
 
 def poly_basis(X, degree):
-    """All monomials of the columns of X up to degree (with the constant)."""
-    from itertools import combinations_with_replacement
+    """All monomials of the columns of X up to degree: the library of learners/basis.py without functions."""
+    from symrl_learning.learners.basis import basis_matrix, library
 
-    cols = [np.ones(len(X))]
-    for d in range(1, degree + 1):
-        cols += [np.prod(X[:, c], axis=1) for c in combinations_with_replacement(range(X.shape[1]), d)]
-    return np.column_stack(cols)
+    return basis_matrix(library(X.shape[1], degree), X)
 
 
 def floors(name, Xt, yt, Xv, yv, aside):
@@ -176,7 +172,7 @@ def floors(name, Xt, yt, Xv, yv, aside):
 def arm_physics_basis(X):
     """The arm's one-step map is smooth in these (sin of the angle, sign of the speed)."""
     a, a1, u1, u = X.T
-    return np.column_stack([np.ones(len(X)), a, a1, u1, u, np.sin(a), np.sin(a1), np.sign(a - a1)])
+    return np.column_stack([a, a1, u1, u, np.sin(a), np.sin(a1), np.sign(a - a1)])
 
 
 def pysindy_peer(name, Xt, yt, Xv, yv):
@@ -191,14 +187,13 @@ def pysindy_peer(name, Xt, yt, Xv, yv):
             library_functions=[lambda x: (np.sqrt(x * x + 1) - 1) / 2 + x], function_names=[lambda x: f"bent({x})"])
     lib.fit(Xt)
     Ft, Fv = np.asarray(lib.transform(Xt)), np.asarray(lib.transform(Xv))  # plain arrays, not AxesArray
-    best = (math.inf, None)
-    for threshold in (0.0, 1e-6, 1e-4, 1e-3, 1e-2):
-        opt = ps.STLSQ(threshold=threshold, alpha=1e-12, normalize_columns=True)
-        opt.fit(Ft, yt)
-        pred = Fv @ np.asarray(opt.coef_).ravel() + float(np.ravel(opt.intercept_)[0])
-        r = rmse(pred, yv)
-        best = min(best, (r, threshold), key=lambda t: t[0])
-    return best[0], time.perf_counter() - t0
+    from symrl_learning.learners.sindy import THRESHOLDS, stlsq
+
+    best = math.inf
+    for threshold in THRESHOLDS:  # the threshold sweep of learners/sindy.py, on this peer's own library
+        intercept, coef = stlsq(Ft, yt, threshold)
+        best = min(best, rmse(intercept + Fv @ coef, yv))
+    return best, time.perf_counter() - t0
 
 
 def operon_peer(name, Xt, yt, Xv, yv, seconds, seed):

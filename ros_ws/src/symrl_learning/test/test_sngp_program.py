@@ -1,4 +1,4 @@
-"""The straight-line program gives bit for bit what the recursive evaluator gives."""
+"""The straight-line program gives bit for bit what the recursive evaluator gives (every function)."""
 
 import numpy as np
 import pytest
@@ -16,7 +16,16 @@ TEXTS = [
     "sign((x1 - 0.0))",
     "(cube(cube(cube(x0))) * square(x1))",  # overflows for |x0| > 1e11: clipping must act
     "(bent_identity(cube(x0)) - (x0 * -0.0))",
+    "(max0((x0 - x1)) + max0((x0 * -0.0)))",  # the hinge, at -0.0 and 0.0 too
+    "(abs(x1) * abs((x0 * -0.0)))",
 ]
+
+
+def test_every_function_of_the_set_is_exercised_here():
+    from symrl_learning.sngp import FUNCTIONS
+
+    used = {name for text in TEXTS for name in FUNCTIONS if f"{name}(" in text or f" {name} " in text}
+    assert used == set(FUNCTIONS)
 
 
 def reference(features, X):

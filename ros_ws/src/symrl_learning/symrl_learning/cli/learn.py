@@ -2,12 +2,17 @@
 
     learn BAG [BAG ...] --config learn_arm.yaml --out DIR [--preset small] [--seed S]
           [--jobs N | --scheduler tcp://HOST:8786 | --scheduler local:N]
+          [--method sngp|least_squares|sindy | --compare sngp,least_squares,sindy]
 
 Reads the Measurement topic of each bag, fits one SNGP process model per
 output (n_r runs, best on validation), runs symbolic value iteration n_r
 times, selects the V-function whose greedy policy collects the most reward on
 the symbolic model, checks it on the physical model where the plant has one,
 and writes model.json, policy.json, value_functions.jsonl and report/.
+--method picks another process-model learner (learners/); --compare runs
+the whole pipeline once per learner into DIR/<method>/ and writes
+DIR/comparison.md (one-step and free-run error, fit time, size, the policy's
+reward and starts reached).
 
 Everything is written into DIR.partial and renamed to DIR at the end, so an
 interrupted learn leaves nothing that looks finished; re-running starts over.
@@ -33,9 +38,11 @@ from symrl_learning.core.narx import NarxError
 from symrl_learning.io.bags import BagError
 from symrl_learning.io.jsonfile import ArtifactError
 from symrl_learning.io.learn_config import ConfigError, load_config
+from symrl_learning.learners import METHODS
 from symrl_learning.parallel import ExecutorError, make_executor
+from symrl_learning.pipeline.compare import compare, parse_methods
 from symrl_learning.pipeline.learn import LearnError, learn
-from symrl_learning.report.summary import learn_summary
+from symrl_learning.report.summary import comparison_md, learn_summary
 
 
 @contextmanager
@@ -69,16 +76,26 @@ def main(argv=None):
     engine.add_argument("--scheduler", help="Dask: tcp://HOST:PORT of a running scheduler, or local:N to start "
                                             "a LocalCluster of N worker processes for this run")
     ap.add_argument("--seed", type=int, help="overrides the config's seed")
+    learner = ap.add_mutually_exclusive_group()
+    learner.add_argument("--method", choices=METHODS, help="overrides the config's model.method")
+    learner.add_argument("--compare", metavar="M1,M2,...", help="learn with each model learner (OUT/<method>/) "
+                                                                 "and write OUT/comparison.md")
     args = ap.parse_args(argv)
     try:
         cfg = load_config(args.config, args.preset)
         if args.seed is not None:
             cfg = replace(cfg, seed=args.seed)
+        if args.method is not None:
+            cfg = replace(cfg, model=replace(cfg.model, method=args.method))
+        methods = parse_methods(args.compare) if args.compare else None
         with interrupt_on_signals(), make_executor(max(1, args.jobs), args.scheduler) as executor:
             link = getattr(executor, "dashboard_link", None)
             if link:
                 print(f"[learn] Dask dashboard: {link}", file=sys.stderr, flush=True)
-            summary = learn(args.bags, cfg, Path(args.out), executor=executor)
+            if methods:
+                doc = compare(args.bags, cfg, methods, Path(args.out), executor)
+            else:
+                summary = learn(args.bags, cfg, Path(args.out), executor=executor)
     except (ConfigError, BagError, NarxError, LearnError, ArtifactError) as err:
         print(f"learn: error: {err}", file=sys.stderr)
         return 2
@@ -88,7 +105,7 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("learn: interrupted; nothing finished was written", file=sys.stderr)
         return 130
-    print(learn_summary(summary))
+    print(comparison_md(doc) if methods else learn_summary(summary))
     return 0
 
 

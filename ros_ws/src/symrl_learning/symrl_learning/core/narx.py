@@ -181,12 +181,17 @@ class NarxData:
     def subset(self, rows) -> "NarxData":
         return NarxData(self.layout, self.X[rows], self.Y[rows], self.episode[rows], self.k[rows])
 
-    def split(self, train_fraction: float, seed: int) -> tuple["NarxData", "NarxData"]:
-        """A seeded random split (the paper's 2:1 is train_fraction 2/3)."""
+    def split_rows(self, train_fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """The row indices of a seeded random split (the paper's 2:1 is train_fraction 2/3), each sorted."""
         rng = np.random.default_rng(seed)
         order = rng.permutation(len(self))
         n_train = int(round(train_fraction * len(self)))
-        return self.subset(np.sort(order[:n_train])), self.subset(np.sort(order[n_train:]))
+        return np.sort(order[:n_train]), np.sort(order[n_train:])
+
+    def split(self, train_fraction: float, seed: int) -> tuple["NarxData", "NarxData"]:
+        """The training and validation rows of ``split_rows``."""
+        train, val = self.split_rows(train_fraction, seed)
+        return self.subset(train), self.subset(val)
 
 
 @dataclass

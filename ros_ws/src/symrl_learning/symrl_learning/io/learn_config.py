@@ -26,6 +26,7 @@ import numpy as np
 from symrl_learning.core.narx import LayoutError, NarxLayout
 from symrl_learning.core.reward import QuadraticReward, RewardError, parse_reward
 from symrl_learning.io.yamlfile import read_yaml
+from symrl_learning.learners import METHODS as MODEL_METHODS
 from symrl_learning.sngp import resolve_function_set
 from symrl_plants.specs import SPECS, spec_of
 
@@ -49,6 +50,8 @@ class SearchSettings:
     generations_per_iteration: int = 0  # value iteration only
     n_iterations: int = 0
     gamma: float = 0.0
+    method: str = "sngp"  # process model only: the learner (learners/__init__.py)
+    degree: int = 2  # the library learners' highest monomial degree
 
 
 @dataclass(frozen=True)
@@ -81,6 +84,8 @@ class LearnConfig:
     model_max_step: dict  # output -> bound: model rows whose samples change by more per Ts are left out
     model_skip_after_reset: int  # the first N rows of every episode are left out of model fitting
     preset: str | None
+    # layout lags to choose from the data ((ny options), (nu options)); None: the layout as written
+    lag_search: tuple | None = None
 
 
 class _Section:
@@ -162,7 +167,34 @@ def _search(sec: _Section, value_iteration: bool) -> SearchSettings:
     if value_iteration:
         return SearchSettings(**common, generations_per_iteration=sec.int("generations_per_iteration", 1),
                               n_iterations=sec.int("n_iterations", 1), gamma=sec.float("gamma", 0.0, 1.0))
-    return SearchSettings(**common, n_epochs=sec.int("n_epochs", 1), epoch_length=sec.int("epoch_length", 1))
+    method = sec.raw("method", "sngp")
+    if method not in MODEL_METHODS:
+        raise ConfigError(f"{sec.where}.method: must be one of {list(MODEL_METHODS)}, got {method!r}")
+    return SearchSettings(**common, n_epochs=sec.int("n_epochs", 1), epoch_length=sec.int("epoch_length", 1),
+                          method=method, degree=sec.int("degree", 1, default=2))
+
+
+MAX_LAG = 10
+
+
+def _lag_search(doc, where: str):
+    """(the layout document with ``auto`` lags set to max_lag, ((ny options), (nu options)) or None)."""
+    if not isinstance(doc, dict) or not ("auto" in (doc.get("ny"), doc.get("nu")) or "max_lag" in doc):
+        return doc, None
+    doc = dict(doc)
+    max_lag = doc.pop("max_lag", 4)
+    if isinstance(max_lag, bool) or not isinstance(max_lag, int) or not 1 <= max_lag <= MAX_LAG:
+        raise ConfigError(f"{where}.max_lag: must be an integer in 1..{MAX_LAG}, got {max_lag!r}")
+    if "auto" not in (doc.get("ny"), doc.get("nu")):
+        raise ConfigError(f"{where}.max_lag: only with ny: auto or nu: auto")
+    options = {}
+    for key in ("ny", "nu"):
+        if doc.get(key) == "auto":
+            options[key] = tuple(range(1, max_lag + 1))
+            doc[key] = max_lag  # a placeholder until learn has chosen (pipeline/lags.py)
+        else:
+            options[key] = (doc.get(key),)
+    return doc, (options["ny"], options["nu"])
 
 
 def _domain(sec: _Section, layout: NarxLayout) -> dict:
@@ -264,8 +296,9 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
     top.raw("presets", None)  # checked by parse_config
     plant = str(top.raw("plant"))
     spec, ts, limits = _plant_facts(top, plant)
+    layout_doc, lag_search = _lag_search(top.raw("layout"), f"{source}.layout")
     try:
-        layout = NarxLayout.from_dict(top.raw("layout"))
+        layout = NarxLayout.from_dict(layout_doc)
     except LayoutError as err:
         raise ConfigError(f"{source}.{err}") from None
     angles = top.raw("angles", [])
@@ -335,6 +368,7 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
         model_max_step=model_max_step,
         model_skip_after_reset=model.int("skip_after_reset", 0, default=0),
         preset=preset,
+        lag_search=lag_search,
     )
     if not cfg.selection_outputs:
         raise ConfigError(f"{source}.selection.initial_outputs: needs at least one start")

@@ -7,7 +7,8 @@ per output, validation figures and free-form provenance::
      "layout": {"outputs": ["alpha"], "ny": 2, "nu": 2,
                 "regressors": ["alpha[k]", "alpha[k-1]", "u[k-1]"], "input": "u[k]"},
      "models": {"alpha": {<SymbolicExpression.to_dict()>, "val_rmse": 0.0044,
-                          "train_rmse": ..., "run_rmses": [...]}},
+                          "train_rmse": ..., "run_rmses": [...],
+                          "readable": "1.882*alpha[k] - 0.8816*alpha[k-1] + ..."}},
      "provenance": {...}}
 
 Model input columns: the regressors in ``layout.regressors`` order, then the
@@ -54,6 +55,8 @@ def model_to_dict(model: SymbolicModel) -> dict:
                 d[key] = _json_float_list([m[key]], f"{name}.{key}")[0]
         if m.get("run_rmses") is not None:
             d["run_rmses"] = _json_float_list(m["run_rmses"], f"{name}.run_rmses")
+        if m.get("readable"):  # for people (report/expressions.py); never read back: loading uses the fields above
+            d["readable"] = str(m["readable"])
         models[name] = d
     return {"format": MODEL_FORMAT, "layout": model.layout.to_dict(), "models": models,
             "provenance": model.provenance}

@@ -23,11 +23,12 @@ import os
 import shutil
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from symrl_learning.core.model import SymbolicModel, free_run
+from symrl_learning.core.model import SymbolicModel, free_run, multistep_rmse
 from symrl_learning.core.narx import NarxData, build_dataset, split_episodes
 from symrl_learning.core.policy import Greedy
 from symrl_learning.core.rollout import ModelPlant, rollout
@@ -36,10 +37,13 @@ from symrl_learning.io.jsonfile import write_json_atomic, write_text_atomic
 from symrl_learning.io.learn_config import LearnConfig, model_rows, value_rows
 from symrl_learning.io.model_file import save_model
 from symrl_learning.io.policy_file import LoadedPolicy, policy_from_dict, policy_to_dict, save_policy
+from symrl_learning.learners import fit_basis_model
 from symrl_learning.parallel import make_executor
 from symrl_learning.pipeline.evaluation import evaluate_starts
+from symrl_learning.pipeline.lags import choose_layout
 from symrl_learning.pipeline.provenance import code_version
 from symrl_learning.pipeline.value_search import run_value_iteration, select, sngp_params
+from symrl_learning.report.expressions import readable
 from symrl_learning.report.paper import PAPER
 from symrl_learning.report.plots import plot_reward_histogram, plot_runs
 from symrl_learning.report.progress import fmt_duration, progress_bar
@@ -106,18 +110,27 @@ def model_data(episodes, cfg: LearnConfig, min_rows: int | None = None) -> tuple
     return data, excluded
 
 
-def load_data(bags, cfg: LearnConfig, workdir: Path) -> tuple[NarxData, list[dict], dict]:
-    """The NARX rows of the bags, the model.domain rules applied (then ``subsample``); per-bag info; what the rules left out."""
+def load_data(bags, cfg: LearnConfig, workdir: Path) -> tuple[NarxData, list[dict], dict, LearnConfig, list | None]:
+    """The NARX rows of the bags, the model.domain rules applied (then ``subsample``); per-bag info; what
+    the rules left out; the config, with its layout chosen from the data when its lags are ``auto``
+    (pipeline/lags.py), and that choice's table (None: the layout as written)."""
     episodes, info = [], []
     for i, bag in enumerate(bags):
         eps, bag_info = read_bag(bag, cfg, workdir, i)
         episodes += eps
         info.append(bag_info)
+    lag_table = None
+    if cfg.lag_search:
+        cfg, lag_table = choose_layout(cfg, lambda lay: model_data(episodes, replace(cfg, layout=lay))[0])
+        for row in lag_table:
+            figs = ", ".join(f"{o} {e:.3e}" for o, e in row["val_rmse"].items()) if "val_rmse" in row else row["error"]
+            log(f"lags ny {row['ny']} nu {row['nu']} ({row['regressors']} regressors): least-squares val RMSE "
+                f"{figs}" + ("  <- chosen" if row.get("chosen") else ""))
     data, excluded = model_data(episodes, cfg)
     if cfg.subsample is not None and cfg.subsample < len(data):
         rng = np.random.default_rng(stage_seed(cfg.seed, 0))
         data = data.subset(np.sort(rng.choice(len(data), cfg.subsample, replace=False)))
-    return data, info, excluded
+    return data, info, excluded, cfg, lag_table
 
 
 def check_episodes(bag, episodes, expected: str | None) -> bool | None:
@@ -149,6 +162,8 @@ def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor
     w_train, w_val = weights if weights is not None else (None, None)
     layout = cfg.layout
     s = cfg.model
+    if s.method != "sngp":
+        return _fit_library_model(cfg, train, val, weights)
     params = sngp_params(s, layout.columns, False)
     models, metrics, seconds = {}, {}, {}
     for i, name in enumerate(layout.outputs):
@@ -163,11 +178,50 @@ def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor
         best = runs.best
         models[name] = best.model_
         metrics[name] = {"val_rmse": runs.best_val_rmse, "train_rmse": float(best.train_rmse_),
-                         "run_rmses": list(runs.run_rmses)}
+                         "run_rmses": list(runs.run_rmses), "readable": readable(best.model_, val.X, val.Y[:, i])}
         seconds[name] = [float(t) for t in runs.seconds]
         log(f"model {name}: best val RMSE {runs.best_val_rmse:.3e}, median {runs.median_val_rmse:.3e}: "
-            f"{best.expression_[:160]}")
+            f"{name}[k+1] = {_clip(metrics[name]['readable'])}")
     return SymbolicModel(layout, models, metrics), seconds
+
+
+def _fit_library_model(cfg: LearnConfig, train: NarxData, val: NarxData, weights=None):
+    """The process model of a library learner (model.method least_squares or sindy): one fit per output."""
+    w_train, w_val = weights if weights is not None else (None, None)
+    layout, s = cfg.layout, cfg.model
+    models, metrics, seconds = {}, {}, {}
+    for i, name in enumerate(layout.outputs):
+        expr, train_rmse, val_rmse, secs = fit_basis_model(
+            s.method, train.X, train.Y[:, i], val.X, val.Y[:, i], layout.columns, s.functions, s.degree,
+            w_train, w_val)
+        models[name] = expr
+        metrics[name] = {"val_rmse": val_rmse, "train_rmse": train_rmse, "run_rmses": [val_rmse],
+                         "readable": readable(expr, val.X, val.Y[:, i])}
+        seconds[name] = [secs]
+        log(f"model {name} ({s.method}, degree {s.degree}, {len(expr.features)} terms): val RMSE {val_rmse:.3e} "
+            f"in {secs:.2f} s: {name}[k+1] = {_clip(metrics[name]['readable'])}")
+    return SymbolicModel(layout, models, metrics), seconds
+
+
+def _clip(text: str, n: int = 300) -> str:
+    return text if len(text) <= n else text[:n] + f" ... ({len(text)} characters; all of it in report/summary.md)"
+
+
+MULTISTEP_WINDOWS = 200  # free runs per horizon, spread evenly over the validation rows
+
+
+def multistep_errors(cfg: LearnConfig, model, data: NarxData, val_rows) -> dict:
+    """The model's free-run error over 1 s and over the selection horizon, from validation rows."""
+    starts = np.asarray(val_rows)[np.unique(np.linspace(0, len(val_rows) - 1, MULTISTEP_WINDOWS).astype(int))] \
+        if len(val_rows) else np.asarray(val_rows, dtype=np.int64)
+    out = {}
+    for label, steps in (("1s", max(1, int(round(1.0 / cfg.ts)))), ("selection_horizon", cfg.selection_horizon)):
+        out[label] = multistep_rmse(model, data, starts, steps)
+        figs = out[label]
+        errs = ", ".join(f"{o} {e:.3g}" if e is not None else f"{o} -" for o, e in figs["rmse"].items())
+        log(f"model free-run RMSE over {label.replace('_', ' ')} ({steps} steps, {figs['windows']} runs from "
+            f"validation rows, {figs['diverged']} diverged): {errs}")
+    return out
 
 
 # --- 3, 4. value iteration and selection --------------------------------------
@@ -264,13 +318,17 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None) -> di
         shutil.rmtree(partial)  # a previous interrupted run: start over
     partial.mkdir(parents=True)
 
-    data, data_info, excluded = load_data(bags, cfg, partial)
-    train, val = data.split(cfg.train_fraction, cfg.split_seed)
+    data, data_info, excluded, cfg, lag_table = load_data(bags, cfg, partial)
+    train_rows, val_rows = data.split_rows(cfg.train_fraction, cfg.split_seed)
+    train, val = data.subset(train_rows), data.subset(val_rows)
     log(f"{len(data)} NARX rows from {len(bags)} bag(s): {len(train)} train, {len(val)} validation")
 
     model, model_seconds = fit_process_model(cfg, train, val, executor)
+    multistep = multistep_errors(cfg, model, data, val_rows)
     provenance = {"bags": data_info, "config": cfg.source, "preset": cfg.preset, "seed": cfg.seed,
-                  "code_version": code_version()}
+                  "model_method": cfg.model.method, "multistep": multistep, "code_version": code_version()}
+    if lag_table is not None:
+        provenance["lag_screen"] = lag_table
     model.provenance = provenance
     save_model(partial / "model.json", model)
 
@@ -292,9 +350,15 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None) -> di
         "name": cfg.name, "plant": cfg.plant, "preset": cfg.preset, "jobs": executor.n_workers,
         "data": {"rows": len(data), "train": len(train), "validation": len(val), "bags": data_info,
                  "excluded_rows": excluded},
+        "layout": cfg.layout.to_dict(),
+        "lag_screen": lag_table,
         "model": {o: {"best_val_rmse": m["val_rmse"], "median_val_rmse": float(np.median(m["run_rmses"])),
                       "runs": len(m["run_rmses"]), "run_rmses": m["run_rmses"],
-                      "expression": model.models[o].text()} for o, m in model.metrics.items()},
+                      "expression": model.models[o].text(), "readable": m.get("readable"),
+                      "terms": len(model.models[o].features), "complexity": model.models[o].complexity}
+                  for o, m in model.metrics.items()},
+        "model_method": cfg.model.method,
+        "multistep": multistep,
         "selection": selection,
         "value_iteration_rows": int(keep.sum()),
         # Where the time and memory go (not in the artifacts: these differ from run to run).

@@ -25,7 +25,7 @@ import json
 import math
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -115,13 +115,15 @@ def relearn(cfg: LearnConfig, base_bags, batch_bags, current_path, out_dir, inde
     (out_dir / "policies").mkdir(parents=True, exist_ok=True)
     work = out_dir / "work" / f"{index:04d}"
     work.mkdir(parents=True, exist_ok=True)
+    current = load_policy(current_path) if current_path is not None else None
+    if cfg.lag_search:  # relearning keeps the regressor of the policy that runs (a new one could not swap in)
+        if current is None:
+            raise LearnError(f"{cfg.source}: layout lags 'auto' need a current policy online; give ny and nu")
+        cfg = replace(cfg, layout=current.layout, lag_search=None)
     data, w, held_out, info = fit_data(cfg, base_bags, batch_bags, settings, work)
-    order = np.random.default_rng(cfg.split_seed + index).permutation(len(data))
-    n_train = int(round(cfg.train_fraction * len(data)))
-    tr, va = np.sort(order[:n_train]), np.sort(order[n_train:])
+    tr, va = data.split_rows(cfg.train_fraction, cfg.split_seed + index)
     train, val = data.subset(tr), data.subset(va)
     model, _ = fit_process_model(cfg, train, val, executor, weights=(w[tr], w[va]))
-    current = load_policy(current_path) if current_path is not None else None
     v_start = current.value if current is not None and settings.warm_start else None
     table, best, selection, _, _ = search_value(cfg, model, train.xi, executor, v_start)
     v = SymbolicExpression.from_dict(table[best][3])

@@ -32,6 +32,20 @@ def results_table(results, plant_name: str) -> str:
     return f"{table}\n\nSummary: {ok} of {len(rows)} starts ok.{claim}"
 
 
+def multistep_text() -> str:
+    return ("RMSE of the model simulated under the recorded inputs, each prediction feeding the next "
+            "regressor, from validation rows (up to 200, evenly spread; the steps after a start are "
+            "mostly training rows). Diverged: runs with a non-finite prediction, left out of the RMSE.")
+
+
+def multistep_table(multistep: dict) -> str:
+    outputs = list(next(iter(multistep.values()))["rmse"])
+    rows = [[label.replace("_", " "), f["horizon"], f["windows"], f["diverged"],
+             *(f"{f['rmse'][o]:.3e}" if f["rmse"][o] is not None else "-" for o in outputs)]
+            for label, f in multistep.items()]
+    return markdown_table(["over", "steps", "runs", "diverged", *outputs], rows)
+
+
 def learn_summary(s: dict) -> str:
     """summary.md of a learn run, from its summary.json; the paper's figures only for the paper's plants."""
     paper = PAPER.get(s["plant"])
@@ -49,6 +63,21 @@ def learn_summary(s: dict) -> str:
             pb, pm = paper["model_rmse"].get(o, (float("nan"), float("nan")))
             row[3:3] = [f"{pb:.3g}", f"{pm:.3g}"]
     lines += [markdown_table(header, rows), ""]
+    for o, m in s["model"].items():
+        if m.get("readable"):
+            lines += [f"{o}[k+1] = {m['readable']}", ""]
+    if s.get("lag_screen"):
+        outs = [o for r in s["lag_screen"] if "val_rmse" in r for o in r["val_rmse"]][:len(s["model"])]
+        rows = [[r["ny"], r["nu"], r["regressors"],
+                 *((f"{r['val_rmse'][o]:.3e}" for o in outs) if "val_rmse" in r else ["-"] * len(outs)),
+                 "chosen" if r.get("chosen") else r.get("error", "")] for r in s["lag_screen"]]
+        lines += ["## NARX order from the data (least-squares screen)", "",
+                  markdown_table(["ny", "nu", "regressors", *(f"val RMSE {o}" for o in outs), ""], rows), ""]
+    if s.get("model_method", "sngp") != "sngp":
+        lines += [f"Learner: {s['model_method']} (one fit per output; 'runs' is 1).", ""]
+    if s.get("multistep"):
+        lines += ["## Process model, free run (multi-step error)", "", multistep_text(), "",
+                  multistep_table(s["multistep"]), ""]
     sel = s["selection"]
     header = ["", "best (selected)", "median", "V-functions"]
     row = ["reward", f"{sel['cumulative_reward']:.4g}", f"{sel['median_reward']:.4g}", sel["n_value_functions"]]
@@ -60,3 +89,62 @@ def learn_summary(s: dict) -> str:
     if s.get("physical_check"):
         lines += ["## Selected policy on the physical model", "", results_table(s["physical_check"], s["plant"]), ""]
     return "\n".join(lines) + "\n"
+
+
+def _fmt(v, spec=".3e") -> str:
+    return "-" if v is None else format(v, spec)
+
+
+def comparison_md(doc: dict) -> str:
+    """comparison.md of ``learn --compare``: one row per learner, and plainly whether a cheap one is as good."""
+    rows = [r for r in doc["rows"] if "error" not in r or r["error"] is None]
+    lines = [f"# {doc['name']}: model learners side by side", "",
+             f"The same data, split and config (preset {doc['preset'] or 'none'}); each learner's model goes "
+             "through value iteration and selection as in `learn`, and its policy is judged on the physical "
+             "model where the plant has one. One-step: validation RMSE. Free run: " + multistep_text(), ""]
+    if rows:
+        outputs = list(rows[0]["one_step_val_rmse"])
+        labels = list(rows[0]["multistep"])
+        header = ["method", *(f"one-step {o}" for o in outputs),
+                  *(f"free run {rows[0]['multistep_steps'][lab]} steps {o}" for lab in labels for o in outputs),
+                  "fit [s] (runs)", "terms", "size", "reward (own model)", "starts reached"]
+        table = []
+        for r in rows:
+            table.append([r["method"], *(_fmt(r["one_step_val_rmse"][o]) for o in outputs),
+                          *(_fmt(r["multistep"][lab][o]) + (f" ({r['multistep_diverged'][lab]} diverged)"
+                                                             if r["multistep_diverged"][lab] else "")
+                            for lab in labels for o in outputs),
+                          f"{r['fit_s']:.2f} ({r['fit_runs']})", ", ".join(str(t) for t in r["terms"].values()),
+                          ", ".join(str(c) for c in r["complexity"].values()), f"{r['cumulative_reward']:.4g}",
+                          "-" if r["starts"] is None else f"{r['starts_reached']}/{r['starts']}"])
+        lines += [markdown_table(header, table), ""]
+    for r in doc["rows"]:
+        if r.get("error"):
+            lines.append(f"- {r['method']}: no policy ({r['error']}).")
+    lines += verdicts(doc["rows"])
+    return "\n".join(lines) + "\n"
+
+
+def verdicts(rows) -> list[str]:
+    """Plain sentences: is each cheaper learner as good as SNGP (the reference) here?"""
+    ok = {r["method"]: r for r in rows if not r.get("error")}
+    ref = ok.get("sngp")
+    if ref is None:
+        return []
+    out = [""]
+    for name, r in ok.items():
+        if name == "sngp":
+            continue
+        ratio = max(r["one_step_val_rmse"][o] / ref["one_step_val_rmse"][o] for o in ref["one_step_val_rmse"])
+        speed = ref["fit_s"] / r["fit_s"] if r["fit_s"] > 0 else float("inf")
+        if ref["starts"] is not None:
+            good = r["starts_reached"] >= ref["starts_reached"]
+            judged = (f"its policy reaches {r['starts_reached']}/{r['starts']} starts on the physical model, "
+                      f"SNGP's {ref['starts_reached']}/{ref['starts']}")
+        else:
+            good = ratio <= 1.0
+            judged = "no physical model to judge a policy on; judged on one-step error"
+        verdict = "AS GOOD as SNGP here" if good else "not as good as SNGP here"
+        out.append(f"- {name}: {verdict}: {judged}; one-step error {ratio:.2g}x SNGP's (worst output), "
+                   f"fitted {speed:.3g}x faster.")
+    return out

@@ -8,7 +8,7 @@ Text grammar (what ``to_text`` writes and ``parse`` reads)::
     primary := NUMBER | VARIABLE | FUNC '(' expr ')' | '(' expr ')'
 
 VARIABLE is ``x<i>`` (column i of the model input, 0-based); FUNC is a unary
-function of functions.py (``square cube bent_identity sin cos sign``); the
+function of functions.py (``square cube bent_identity sin cos sign max0 abs``); the
 binary operators are the ``+ - *`` of functions.py, with their clipping.
 Numbers are Python float reprs, so they round-trip exactly. ``to_text`` fully
 parenthesises every binary operation, so parse(to_text(e)) == e node for node.

@@ -10,6 +10,12 @@ identically wherever it runs.
 
 Names used in expression text (see expression.py): the binary operators are
 printed infix ``+ - *``; the unary functions as calls, e.g. ``sin(x0)``.
+
+Piecewise functions: ``max0(a)`` = max(0, a) (the hinge) and ``abs(a)``. SNGP
+uses them as any other node: a hinge over a linear combination of lags names
+a contact or a saturation (the hopper's foot below the ground is
+max0(-(2 y2[k] - y2[k-1])) in effect), and min/max of two subtrees need no
+node of their own: max(a, b) = b + max0(a - b), min(a, b) = a - max0(a - b).
 """
 
 from __future__ import annotations
@@ -66,6 +72,22 @@ def _sign(a):
     return np.sign(a)
 
 
+def _max0(a):
+    # The hinge max(0, a): contact (a foot below the ground), saturation, dead zones. Written as a
+    # comparison, not np.maximum, so that the compiled program (program.py) gives the same bits.
+    return np.where(a > 0.0, a, 0.0)
+
+
+def _abs(a):
+    return np.abs(a)
+
+
+def _sym_max0(x):
+    import sympy
+
+    return sympy.Max(0, x)
+
+
 def _sym_bent(x):
     import sympy
 
@@ -112,6 +134,8 @@ FUNCTIONS: dict[str, Function] = {
         Function("sin", 1, _sin, _sym("sin")),
         Function("cos", 1, _cos, _sym("cos")),
         Function("sign", 1, _sign, _sym("sign")),
+        Function("max0", 1, _max0, _sym_max0),
+        Function("abs", 1, _abs, _sym("Abs")),
     )
 }
 

@@ -29,9 +29,9 @@ from .functions import LIMIT
 
 # Opcodes; cube and bent_identity expand into the same operations, in the same
 # order, as their implementations in functions.py.
-ADD, SUB, MUL, SIN, COS, SIGN, SQRT = range(7)
+ADD, SUB, MUL, SIN, COS, SIGN, SQRT, MAX0, ABS = range(9)
 _BINARY = {"+": ADD, "-": SUB, "*": MUL}
-_UNARY = {"sin": SIN, "cos": COS, "sign": SIGN}
+_UNARY = {"sin": SIN, "cos": COS, "sign": SIGN, "max0": MAX0, "abs": ABS}
 
 
 @numba.njit(cache=True, nogil=True)
@@ -62,6 +62,13 @@ def _execute(code, var_slots, var_cols, X, work, limit):
         elif op == SQRT:
             for r in range(n):
                 work[o, r] = np.sqrt(work[a, r])
+        elif op == MAX0:  # as functions._max0: np.where(a > 0, a, 0)
+            for r in range(n):
+                v = work[a, r]
+                work[o, r] = v if v > 0.0 else 0.0
+        elif op == ABS:
+            for r in range(n):
+                work[o, r] = abs(work[a, r])
         else:  # SIGN, as np.sign: +-1, 0.0 for both zeros, nan for nan
             for r in range(n):
                 v = work[a, r]

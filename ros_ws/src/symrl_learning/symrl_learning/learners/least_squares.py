@@ -1,0 +1,30 @@
+"""Ordinary least squares on the library (basis.py). No ROS."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from symrl_learning.learners.basis import basis_matrix
+from symrl_learning.sngp.model import SymbolicExpression
+
+
+def solve(B: np.ndarray, y: np.ndarray, w=None) -> tuple[float, np.ndarray]:
+    """(intercept, coef) minimising the (weighted) squared error of intercept + B @ coef.
+
+    Columns are scaled to unit norm first: the polynomial libraries are badly
+    conditioned (an angle of 10 rad cubed beside a voltage of 0.1 V).
+    """
+    A = np.column_stack([np.ones(len(B)), B])
+    if w is not None:
+        root = np.sqrt(np.asarray(w, dtype=float))
+        A, y = A * root[:, None], y * root
+    scale = np.linalg.norm(A, axis=0)
+    scale[scale == 0] = 1.0
+    sol, *_ = np.linalg.lstsq(A / scale, y, rcond=None)
+    sol = sol / scale
+    return float(sol[0]), sol[1:]
+
+
+def fit(features, X_train, y_train, X_val, y_val, variables, w_train=None, w_val=None) -> SymbolicExpression:
+    intercept, coef = solve(basis_matrix(features, X_train), y_train, w_train)
+    return SymbolicExpression(tuple(features), tuple(float(c) for c in coef), intercept, variables)

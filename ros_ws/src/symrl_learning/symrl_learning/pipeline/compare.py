@@ -1,0 +1,79 @@
+"""``learn --compare``: several model learners on the same data and split, side by side. No ROS.
+
+Each method gets a whole learn run (model, value iteration on that model,
+selection, the physical check where the plant has a model) in OUT/<method>/,
+so every row of the comparison is a policy one could deploy. OUT/comparison.md
+and comparison.json hold the table. Like ``learn``, everything is written under
+OUT.partial and renamed at the end.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from dataclasses import replace
+from pathlib import Path
+
+from symrl_learning.io.jsonfile import write_json_atomic, write_text_atomic
+from symrl_learning.learners import METHODS
+from symrl_learning.pipeline.learn import LearnError, learn, log
+from symrl_learning.report.summary import comparison_md
+
+
+def parse_methods(text: str) -> list[str]:
+    methods = [m.strip() for m in text.split(",") if m.strip()]
+    bad = [m for m in methods if m not in METHODS]
+    if bad or not methods:
+        raise LearnError(f"--compare {text!r}: give a comma-separated list of {list(METHODS)}")
+    if len(set(methods)) != len(methods):
+        raise LearnError(f"--compare {text!r}: a method is listed twice")
+    return methods
+
+
+def row_of(method: str, summary: dict | None, error: str | None = None) -> dict:
+    """The comparison's figures of one learn summary (or of the error that stopped it)."""
+    if summary is None:
+        return {"method": method, "error": error}
+    check = summary.get("physical_check")
+    seconds = summary["runs"]["model_run_s"]
+    return {
+        "method": method,
+        "one_step_val_rmse": {o: m["best_val_rmse"] for o, m in summary["model"].items()},
+        "multistep": {label: f["rmse"] for label, f in summary["multistep"].items()},
+        "multistep_steps": {label: f["horizon"] for label, f in summary["multistep"].items()},
+        "multistep_diverged": {label: f["diverged"] for label, f in summary["multistep"].items()},
+        # Fit time: the sum of the model runs' own wall times (SNGP: n_runs runs; the others: one fit).
+        "fit_s": sum(sum(ts) for ts in seconds.values()),
+        "fit_runs": sum(len(ts) for ts in seconds.values()),
+        "terms": {o: m["terms"] for o, m in summary["model"].items()},
+        "complexity": {o: m["complexity"] for o, m in summary["model"].items()},
+        "cumulative_reward": summary["selection"]["cumulative_reward"],
+        "starts_reached": None if not check else sum(r["reached"] for r in check),
+        "starts": None if not check else len(check),
+        "wall_s": summary["wall_time_s"],
+    }
+
+
+def compare(bags, cfg, methods, out: Path, executor) -> dict:
+    out = Path(out)
+    if out.exists():
+        raise LearnError(f"{out} exists; choose another --out or remove it")
+    partial = out.with_name(out.name + ".partial")
+    if partial.exists():
+        shutil.rmtree(partial)
+    partial.mkdir(parents=True)
+    rows = []
+    for i, method in enumerate(methods, 1):
+        log(f"compare {i}/{len(methods)}: model.method {method}")
+        try:
+            summary = learn(bags, replace(cfg, model=replace(cfg.model, method=method)), partial / method,
+                            executor=executor)
+            rows.append(row_of(method, summary))
+        except LearnError as err:  # e.g. every V diverged on this model: a row that says so
+            log(f"compare: {method}: {err}")
+            rows.append(row_of(method, None, str(err)))
+    doc = {"name": cfg.name, "plant": cfg.plant, "preset": cfg.preset, "methods": methods, "rows": rows}
+    write_json_atomic(partial / "comparison.json", doc)
+    write_text_atomic(partial / "comparison.md", comparison_md(doc))
+    os.replace(partial, out)
+    return doc

@@ -1,0 +1,183 @@
+"""The model learners beside SNGP (least squares, SINDy), the free-run error, and ``learn --compare``."""
+
+import json
+
+import numpy as np
+import pytest
+
+from symrl_learning.cli.learn import main as learn_main
+from symrl_learning.core.model import SymbolicModel, multistep_rmse
+from symrl_learning.core.narx import Episode, NarxLayout, build_dataset
+from symrl_learning.io.model_file import load_model, save_model
+from symrl_learning.io.policy_file import load_policy
+from symrl_learning.learners import fit_basis_model
+from symrl_learning.learners.basis import library
+from symrl_learning.sngp import parse, to_text
+
+NAMES = ("a[k]", "a[k-1]", "u[k-1]", "u[k]")
+
+
+def truth(X):
+    return 1.0 + 1.9 * X[:, 0] - 0.9 * X[:, 1] + 0.05 * X[:, 2] * X[:, 3] - 0.02 * np.sin(X[:, 0])
+
+
+@pytest.fixture(scope="module")
+def rows():
+    X = np.random.default_rng(0).normal(size=(900, 4))
+    return X[:600], truth(X[:600]), X[600:], truth(X[600:])
+
+
+def test_the_library_is_monomials_then_the_function_sets_unary_functions():
+    texts = [to_text(f) for f in library(2, 2, ("mul", "add", "sin", "square", "sign"))]
+    # square is a monomial already; binary functions are what the monomials are built of
+    assert texts == ["x0", "x1", "(x0 * x0)", "(x0 * x1)", "(x1 * x1)", "sin(x0)", "sin(x1)", "sign(x0)", "sign(x1)"]
+    with pytest.raises(ValueError, match="model.degree"):
+        library(2, 0)
+
+
+@pytest.mark.parametrize("method", ["least_squares", "sindy"])
+def test_a_model_in_the_library_is_found_exactly(rows, method):
+    Xt, yt, Xv, yv = rows
+    expr, train, val, seconds = fit_basis_model(method, Xt, yt, Xv, yv, NAMES, ("sin", "cos"), 2)
+    assert val < 1e-12 and train < 1e-12 and seconds < 30
+    if method == "sindy":  # sparse: exactly the true terms are left
+        assert sorted(to_text(f) for f in expr.features) == sorted(["x0", "x1", "(x2 * x3)", "sin(x0)"])
+        np.testing.assert_allclose(sorted(expr.coef), sorted([1.9, -0.9, 0.05, -0.02]), rtol=1e-9)
+
+
+def test_a_library_model_round_trips_through_model_json(rows, tmp_path):
+    Xt, yt, Xv, yv = rows
+    expr, *_ = fit_basis_model("least_squares", Xt, yt, Xv, yv, NAMES, ("sin",), 3)
+    layout = NarxLayout(("a",), 2, 2)
+    save_model(tmp_path / "model.json", SymbolicModel(layout, {"a": expr}, {"a": {"val_rmse": 1.0}}))
+    back = load_model(tmp_path / "model.json")
+    np.testing.assert_array_equal(back.predict(Xv)[:, 0], expr.predict(Xv))  # bit for bit
+
+
+def test_an_outlier_row_can_be_weighted_out(rows):
+    Xt, yt, Xv, yv = rows
+    y_bad = yt.copy()
+    y_bad[7] += 50.0
+    w = np.ones(len(yt))
+    w[7] = 0.0
+    _, _, val_weighted, _ = fit_basis_model("least_squares", Xt, y_bad, Xv, yv, NAMES, ("sin",), 2, w_train=w)
+    _, _, val_plain, _ = fit_basis_model("least_squares", Xt, y_bad, Xv, yv, NAMES, ("sin",), 2)
+    assert val_weighted < 1e-10 < val_plain
+
+
+def episodes_of(f, n_eps=3, n=120, seed=1):
+    rng = np.random.default_rng(seed)
+    out = []
+    for e in range(n_eps):
+        u = rng.uniform(-1, 1, n - 1)
+        y = [0.1 * e, 0.1 * e]
+        for k in range(1, n - 1):
+            y.append(f(y[k], y[k - 1], u[k - 1], u[k]))
+        out.append(Episode(np.array(y)[:, None], u, f"episode {e}", 0))
+    return out
+
+
+def test_free_run_error_is_zero_for_the_true_model_and_grows_with_the_horizon_for_a_wrong_one():
+    layout = NarxLayout(("a",), 2, 2)
+
+    def f(a, a1, u1, u):
+        return 1.5 * a - 0.6 * a1 + 0.1 * u
+
+    data = build_dataset(episodes_of(f), layout)
+    exact = SymbolicModel(layout, {"a": _linear([1.5, -0.6, 0.0, 0.1])})
+    wrong = SymbolicModel(layout, {"a": _linear([1.5, -0.6, 0.0, 0.11])})
+    starts = np.arange(0, len(data), 7)
+    short, long = multistep_rmse(wrong, data, starts, 5), multistep_rmse(wrong, data, starts, 50)
+    assert multistep_rmse(exact, data, starts, 50)["rmse"]["a"] < 1e-12
+    assert 0 < short["rmse"]["a"] < long["rmse"]["a"]
+    # Only windows inside one episode count: 3 episodes of 118 rows, 50 steps each.
+    per_episode = [np.sum((data.episode[starts] == e) & (data.k[starts] <= data.k[data.episode == e].max() - 49))
+                   for e in range(3)]
+    assert long["windows"] == sum(per_episode) < len(starts)
+    unstable = SymbolicModel(layout, {"a": _linear([3.0, 0.0, 0.0, 0.0])})  # one step off, then 3^k
+    blown = multistep_rmse(unstable, data, starts, 50)
+    assert blown["rmse"]["a"] > 1e15 and blown["diverged"] == 0  # clipped arithmetic stays finite
+
+
+def _linear(coef):
+    from symrl_learning.sngp.model import SymbolicExpression
+
+    return SymbolicExpression(tuple(parse(f"x{i}", 4) for i in range(4)), tuple(coef), 0.0, NAMES)
+
+
+def test_compare_runs_every_learner_to_a_policy_on_the_same_split(simulated_bag, tmp_path):
+    from pathlib import Path
+
+    config = Path(__file__).resolve().parents[1] / "config"
+    bag = tmp_path / "bag"
+    simulated_bag(bag, "arm", config / "protocol_arm.yaml", 0)
+    out = tmp_path / "cmp"
+    assert learn_main([str(bag), "--config", str(config / "learn_arm.yaml"), "--preset", "tiny", "--jobs", "1",
+                       "--compare", "sngp,least_squares,sindy", "--out", str(out)]) == 0
+    doc = json.loads((out / "comparison.json").read_text())
+    assert [r["method"] for r in doc["rows"]] == ["sngp", "least_squares", "sindy"]
+    for r in doc["rows"]:
+        method_dir = out / r["method"]
+        summary = json.loads((method_dir / "report" / "summary.json").read_text())
+        assert summary["data"] == json.loads((out / "sngp" / "report" / "summary.json").read_text())["data"]
+        model = load_model(method_dir / "model.json")
+        assert model.provenance["model_method"] == r["method"]
+        policy = load_policy(method_dir / "policy.json")  # every row is a policy one could deploy
+        assert policy.plant == "arm"
+        # The figures in the table are the run's own: starts reached on the physical model, free-run error.
+        assert r["starts_reached"] == sum(x["reached"] for x in summary["physical_check"])
+        assert r["multistep"]["1s"]["alpha"] == model.provenance["multistep"]["1s"]["rmse"]["alpha"]
+        assert r["multistep"]["1s"]["alpha"] > r["one_step_val_rmse"]["alpha"]  # errors add up over 20 steps
+    text = (out / "comparison.md").read_text()
+    assert "least_squares: " in text and "sindy: " in text and "SNGP here" in text
+    assert learn_main([str(bag), "--config", str(config / "learn_arm.yaml"), "--compare", "sngp,neural",
+                       "--out", str(tmp_path / "x")]) == 2
+
+
+def test_the_lag_screen_finds_the_order_of_the_system_and_prefers_fewer_lags():
+    from dataclasses import replace
+    from pathlib import Path
+
+    from symrl_learning.io.learn_config import load_config
+    from symrl_learning.pipeline.lags import choose_layout
+
+    def f3(y, k, u):  # a third-order system driven by u_k only: ny 3, nu 1
+        return 1.2 * y[k] - 0.5 * y[k - 1] + 0.2 * y[k - 2] + 0.3 * u[k]
+
+    rng = np.random.default_rng(4)
+    episodes = []
+    for e in range(3):
+        u = rng.uniform(-1, 1, 299)
+        y = [0.0, 0.0, 0.0]
+        for k in range(2, 299):
+            y.append(f3(y, k, u))
+        episodes.append(Episode(np.array(y)[:, None], u, f"episode {e}", 0))
+    cfg = load_config(Path(__file__).resolve().parents[1] / "config" / "learn_arm.yaml", "tiny")
+    cfg = replace(cfg, lag_search=((1, 2, 3, 4), (1, 2, 3)))
+    chosen, table = choose_layout(cfg, lambda lay: build_dataset(episodes, lay))
+    assert (chosen.layout.ny, chosen.layout.nu) == (3, 1) and chosen.lag_search is None
+    assert len(table) == 12 and sum(bool(r.get("chosen")) for r in table) == 1
+    by = {(r["ny"], r["nu"]): r["val_rmse"]["alpha"] for r in table}
+    assert by[(3, 1)] < 1e-10 and by[(4, 3)] < 1e-10  # more lags fit as well: parsimony chose
+    assert by[(2, 1)] > 1e-3
+
+
+@pytest.mark.parametrize("layout,expect", [
+    ({"outputs": ["alpha"], "ny": "auto", "nu": 2, "max_lag": 0}, "layout.max_lag: must be an integer in 1..10"),
+    ({"outputs": ["alpha"], "ny": 2, "nu": 2, "max_lag": 3}, "layout.max_lag: only with ny: auto or nu: auto"),
+])
+def test_bad_lag_searches_are_refused_by_name(tmp_path, layout, expect):
+    from pathlib import Path
+
+    import yaml
+
+    from symrl_learning.io.learn_config import ConfigError, load_config
+
+    doc = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "learn_arm.yaml").read_text())
+    doc["layout"] = layout
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(doc))
+    with pytest.raises(ConfigError, match=expect.replace("(", r"\(")):
+        load_config(tmp_path / "c.yaml")
+    doc["layout"] = {"outputs": ["alpha"], "ny": "auto", "nu": 2}
+    (tmp_path / "ok.yaml").write_text(yaml.safe_dump(doc))
+    assert load_config(tmp_path / "ok.yaml").lag_search == ((1, 2, 3, 4), (2,))
