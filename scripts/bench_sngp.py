@@ -201,9 +201,14 @@ def operon_peer(name, Xt, yt, Xv, yv, seconds, seed):
 
     symbols = "add,sub,mul,sin,cos,constant,variable" if name == "arm" else "add,sub,mul,square,constant,variable"
     t0 = time.perf_counter()
+    # Tuned as Operon's authors would for errors of 1e-3 and below: its default epsilon (1e-5) and r2
+    # objective make fitness differences at this accuracy vanish, and selection stalls; with
+    # epsilon 1e-12 and the rmse objective it keeps improving (measured: 8.6e-3 after 120 s with the
+    # defaults, 5.6e-3 to 6.3e-3 after 60 s tuned, arm data, one core). Ten local-search iterations
+    # per individual are its documented setting for coefficient tuning.
     reg = SymbolicRegressor(allowed_symbols=symbols, max_length=50, max_depth=7, population_size=500,
                             generations=10**9, max_evaluations=10**12, max_time=int(seconds), n_threads=1,
-                            random_state=seed, optimizer_iterations=10)
+                            random_state=seed, optimizer_iterations=10, epsilon=1e-12, objectives=["rmse"])
     reg.fit(Xt, yt)
     return rmse(reg.predict(Xv), yv), time.perf_counter() - t0
 
@@ -234,8 +239,8 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0, help="seed of the runs")
     ap.add_argument("--data-seed", type=int, default=2019)
     ap.add_argument("--peers", action="store_true", help="also run pyoperon, pysindy and least squares")
-    ap.add_argument("--peer-seconds", type=float, default=120.0, help="Operon time budget per run")
-    ap.add_argument("--peer-runs", type=int, default=1, help="Operon runs per problem")
+    ap.add_argument("--peer-seconds", type=float, default=60.0, help="Operon time budget per run")
+    ap.add_argument("--peer-runs", type=int, default=3, help="Operon runs (seeds) per problem")
     ap.add_argument("--out", help="write all figures as JSON here")
     args = ap.parse_args(argv)
 
@@ -285,6 +290,7 @@ def main(argv=None):
                     print(f"{peer}: not installed (pip install -r requirements-peers.txt)", flush=True)
                 except Exception as exc:  # noqa: BLE001
                     print(f"{peer}: failed: {exc!r}", flush=True)
+            res["traces"] = runs.traces
             res["peers"] = {}
             for peer, (r, t) in peers.items():
                 reach = time_to_reach(runs.traces, r)
@@ -317,6 +323,14 @@ def print_table(results):
     for name, r in results["problems"].items():
         print(f"  {name:10s} " + ", ".join(f"{k} {v:.3e}" for k, v in r["floors"].items()))
     for name, r in results["problems"].items():
+        operon = [p for peer, p in r.get("peers", {}).items() if peer.startswith("operon#")]
+        if operon:
+            med = float(np.median([p["val_rmse"] for p in operon]))
+            secs = float(np.median([p["seconds"] for p in operon]))
+            reach = time_to_reach(r["traces"], med) if "traces" in r else None
+            t_sngp = float(np.median(reach)) if reach is not None else math.nan
+            print(f"  {name}: Operon's median RMSE over {len(operon)} seeds, {med:.3e} in {secs:.0f} s; SNGP's runs "
+                  f"reach it in a median {t_sngp:.1f} s: {secs / t_sngp:.2g}x sooner (target >= 5x)")
         for peer, p in r.get("peers", {}).items():
             print(f"  peer {peer:14s} {name:10s} val RMSE {p['val_rmse']:9.3e} in {p['seconds']:7.2f}s;"
                   f" SNGP median time to that RMSE {p['sngp_median_seconds_to_reach']:7.2f}s"

@@ -66,3 +66,14 @@ def test_the_policy_node_keeps_the_hopper_hopping(hopper_story):
         assert min(foot[i:i + per_s].max() for i in range(len(foot) // 2, len(foot) - per_s + 1, per_s)) > 0.05
     learnt = json.loads((out / "learn" / "report" / "summary.json").read_text())
     assert all(r["reached"] for r in learnt["physical_check"])  # the pure engine agrees
+
+
+def test_the_free_run_error_is_measured_on_the_rows_before_subsampling(hopper_story):
+    out, _, _ = hopper_story
+    learnt = json.loads((out / "learn" / "report" / "summary.json").read_text())
+    # 3000 of 15000 rows are fitted: free runs of 500 steps (1 s) exist only among the rows before
+    # the subsample, which is where they are taken.
+    one_s = learnt["multistep"]["1s"]
+    assert one_s["horizon"] == 500 and one_s["windows"] > 100
+    for name, err in one_s["rmse"].items():  # errors grow over a free run: above the one-step error
+        assert err > learnt["model"][name]["best_val_rmse"], (name, err)

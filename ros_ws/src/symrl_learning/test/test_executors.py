@@ -5,6 +5,7 @@ processes with the ``dask`` command-line tools on localhost, and ``learn`` run
 as a process against it.
 """
 
+import os
 import shutil
 import signal
 import socket
@@ -15,6 +16,8 @@ from pathlib import Path
 
 import pytest
 import yaml
+
+from symrl_learning.parallel.executor import worker_environment
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 ARTIFACTS = ("model.json", "policy.json", "value_functions.jsonl")
@@ -60,16 +63,19 @@ class Cluster:
         self.logs = tmp
         self.scheduler = self._start("scheduler", [DASK, "scheduler", "--host", "127.0.0.1", "--port", port,
                                                    "--no-dashboard", "--no-show"])
+        # Started as the README says: with the settings --scheduler local:N gives its workers.
         self.workers = [self._start(f"worker{i}", [DASK, "worker", self.address, "--nthreads", "1", "--no-nanny",
-                                                   "--no-dashboard", "--name", f"w{i}"]) for i in range(n_workers)]
+                                                   "--no-dashboard", "--name", f"w{i}"], worker_environment())
+                        for i in range(n_workers)]
         from distributed import Client
 
         with Client(self.address, timeout="30s") as client:
             client.wait_for_workers(n_workers, timeout=60)
 
-    def _start(self, name, cmd):
+    def _start(self, name, cmd, env=None):
         log = open(self.logs / f"{name}.log", "w")
-        return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                                env={**os.environ, **(env or {})})
 
     def stop(self):
         for proc in [*self.workers, self.scheduler]:
@@ -107,6 +113,16 @@ def cluster(tmp_path_factory):
 def same_bytes(a: Path, b: Path):
     for name in ARTIFACTS:
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+def test_the_documented_worker_variables_are_what_dask_reads_as_the_worker_config():
+    import dask.config
+
+    from symrl_learning.parallel.executor import WORKER_CONFIG
+
+    read = dask.config.collect(paths=[], env=worker_environment())
+    for key, value in WORKER_CONFIG.items():
+        assert dask.config.get(key, config=read) == value, key  # dask reads '_' and '-' as one
 
 
 def test_local_workers_give_the_bytes_of_one_process(arm_bag, embedded, tmp_path):

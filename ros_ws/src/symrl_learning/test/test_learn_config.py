@@ -82,7 +82,7 @@ def test_a_typo_in_an_unused_preset_is_found_too():
     (lambda d: d["selection"].update(initial_outputs=[[0.1, 0.2]]), "selection.initial_outputs[0]: must be 1"),
     (lambda d: d["model"].update(population_size="big"), "model.population_size"),
     (lambda d: d["model"].update(functions=["mul", "tanh"]), "model.functions: unknown function 'tanh'"),
-    (lambda d: d["model"].update(method="neural"), "model.method: must be one of ['sngp', 'least_squares', 'sindy']"),
+    (lambda d: d["model"].update(method="neural"), "model.method: must be one of ['sngp', 'least_squares', 'sindy', 'operon']"),
     (lambda d: d["model"].update(degree=0), "model.degree: must be an integer >= 1"),
     (lambda d: d["value"].update(gamma=1.5), "value.gamma"),
     (lambda d: d["value"].update(domain={"beta": [0, 1]}), "'beta' is not an output"),

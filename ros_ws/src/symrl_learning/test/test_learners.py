@@ -181,3 +181,13 @@ def test_bad_lag_searches_are_refused_by_name(tmp_path, layout, expect):
     doc["layout"] = {"outputs": ["alpha"], "ny": "auto", "nu": 2}
     (tmp_path / "ok.yaml").write_text(yaml.safe_dump(doc))
     assert load_config(tmp_path / "ok.yaml").lag_search == ((1, 2, 3, 4), (2,))
+
+
+def test_operon_where_installed_gives_a_symrl_expression(rows):
+    pytest.importorskip("pyoperon")
+    Xt, yt, Xv, yv = rows
+    expr, train, val, seconds = fit_basis_model("operon", Xt, yt, Xv, yv, NAMES, ("mul", "add", "sub", "sin"), 2,
+                                                seconds=2, seed=1)
+    # Two seconds of search on an easy target: far better than the mean, and reloadable text.
+    assert val < 0.1 * np.std(yv) and seconds < 30
+    assert [to_text(parse(t, 4)) for t in expr.feature_texts] == expr.feature_texts

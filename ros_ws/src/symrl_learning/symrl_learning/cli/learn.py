@@ -2,7 +2,7 @@
 
     learn BAG [BAG ...] --config learn_arm.yaml --out DIR [--preset small] [--seed S]
           [--jobs N | --scheduler tcp://HOST:8786 | --scheduler local:N]
-          [--method sngp|least_squares|sindy | --compare sngp,least_squares,sindy]
+          [--method sngp|least_squares|sindy|operon | --compare sngp,least_squares,sindy]
 
 Reads the Measurement topic of each bag, fits one SNGP process model per
 output (n_r runs, best on validation), runs symbolic value iteration n_r
@@ -38,7 +38,7 @@ from symrl_learning.core.narx import NarxError
 from symrl_learning.io.bags import BagError
 from symrl_learning.io.jsonfile import ArtifactError
 from symrl_learning.io.learn_config import ConfigError, load_config
-from symrl_learning.learners import METHODS
+from symrl_learning.learners import METHODS, LearnerUnavailable
 from symrl_learning.parallel import ExecutorError, make_executor
 from symrl_learning.pipeline.compare import compare, parse_methods
 from symrl_learning.pipeline.learn import LearnError, learn
@@ -96,7 +96,7 @@ def main(argv=None):
                 doc = compare(args.bags, cfg, methods, Path(args.out), executor)
             else:
                 summary = learn(args.bags, cfg, Path(args.out), executor=executor)
-    except (ConfigError, BagError, NarxError, LearnError, ArtifactError) as err:
+    except (ConfigError, BagError, NarxError, LearnError, ArtifactError, LearnerUnavailable) as err:
         print(f"learn: error: {err}", file=sys.stderr)
         return 2
     except ExecutorError as err:

@@ -52,6 +52,7 @@ class SearchSettings:
     gamma: float = 0.0
     method: str = "sngp"  # process model only: the learner (learners/__init__.py)
     degree: int = 2  # the library learners' highest monomial degree
+    operon_seconds: float = 60.0  # model.method operon: its time budget per output
 
 
 @dataclass(frozen=True)
@@ -171,7 +172,8 @@ def _search(sec: _Section, value_iteration: bool) -> SearchSettings:
     if method not in MODEL_METHODS:
         raise ConfigError(f"{sec.where}.method: must be one of {list(MODEL_METHODS)}, got {method!r}")
     return SearchSettings(**common, n_epochs=sec.int("n_epochs", 1), epoch_length=sec.int("epoch_length", 1),
-                          method=method, degree=sec.int("degree", 1, default=2))
+                          method=method, degree=sec.int("degree", 1, default=2),
+                          operon_seconds=sec.float("operon_seconds", 0.0, 86400.0, default=60.0, open_lo=True))
 
 
 MAX_LAG = 10

@@ -5,7 +5,9 @@
 - ``sngp`` (the default): the paper's genetic programming, ``sngp.fit_runs``;
 - ``least_squares``: ordinary least squares on a fixed library (basis.py);
 - ``sindy``: PySINDy's sequentially thresholded least squares (STLSQ) on the
-  same library, its threshold chosen on the validation rows.
+  same library, its threshold chosen on the validation rows;
+- ``operon``, where pyoperon is installed: Operon's tree search for
+  ``model.operon_seconds``, its tree's terms refitted by least squares (operon.py).
 
 The library is every monomial of the model's input columns up to
 ``model.degree``, plus each unary function of ``model.functions`` applied to
@@ -22,23 +24,32 @@ import time
 
 import numpy as np
 
-from symrl_learning.learners import least_squares, sindy
+from symrl_learning.learners import least_squares, operon, sindy
 from symrl_learning.learners.basis import library
+from symrl_learning.learners.operon import LearnerUnavailable
 
-METHODS = ("sngp", "least_squares", "sindy")
+METHODS = ("sngp", "least_squares", "sindy", "operon")
 BASIS_METHODS = {"least_squares": least_squares.fit, "sindy": sindy.fit}
+
+__all__ = ["METHODS", "LearnerUnavailable", "fit_basis_model"]
 
 
 def fit_basis_model(method: str, X_train, y_train, X_val, y_val, variables, functions, degree: int,
-                    w_train=None, w_val=None) -> tuple:
-    """(SymbolicExpression, train RMSE, validation RMSE, seconds) of a library learner."""
-    if method not in BASIS_METHODS:
-        raise ValueError(f"model.method {method!r}: the library learners are {sorted(BASIS_METHODS)}")
+                    w_train=None, w_val=None, seconds: float = 60.0, seed: int = 0) -> tuple:
+    """(SymbolicExpression, train RMSE, validation RMSE, seconds) of a learner other than SNGP.
+
+    ``degree``: the library's (least squares, SINDy); ``seconds`` and ``seed``: Operon's budget and seed."""
+    if method not in BASIS_METHODS and method != "operon":
+        raise ValueError(f"model.method {method!r}: the learners besides sngp are {sorted(BASIS_METHODS) + ['operon']}")
     from symrl_learning.sngp.runs import rmse
 
     t0 = time.perf_counter()
-    features = library(len(variables), degree, functions)
-    expr = BASIS_METHODS[method](features, np.asarray(X_train, float), np.asarray(y_train, float),
-                                 np.asarray(X_val, float), np.asarray(y_val, float), tuple(variables), w_train, w_val)
+    X_train, y_train = np.asarray(X_train, float), np.asarray(y_train, float)
+    X_val, y_val = np.asarray(X_val, float), np.asarray(y_val, float)
+    if method == "operon":
+        expr = operon.fit(X_train, y_train, tuple(variables), functions, seconds, seed, w_train)
+    else:
+        features = library(len(variables), degree, functions)
+        expr = BASIS_METHODS[method](features, X_train, y_train, X_val, y_val, tuple(variables), w_train, w_val)
     seconds = time.perf_counter() - t0
     return (expr, rmse(expr.predict(X_train), y_train, w_train), rmse(expr.predict(X_val), y_val, w_val), seconds)

@@ -113,6 +113,12 @@ WORKER_CONFIG = {
 }
 
 
+def worker_environment() -> dict[str, str]:
+    """WORKER_CONFIG as the DASK_* environment variables a worker started by hand reads."""
+    return {"DASK_" + key.upper().replace(".", "__").replace("-", "_"): str(value)
+            for key, value in WORKER_CONFIG.items()}
+
+
 class DaskExecutor(InlineExecutor):
     """The workers of a Dask cluster: ``tcp://HOST:PORT`` (a running scheduler) or ``local:N``."""
 

@@ -15,7 +15,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from symrl_learning.io.jsonfile import write_json_atomic, write_text_atomic
-from symrl_learning.learners import METHODS
+from symrl_learning.learners import METHODS, LearnerUnavailable
 from symrl_learning.pipeline.learn import LearnError, learn, log
 from symrl_learning.report.summary import comparison_md
 
@@ -69,7 +69,7 @@ def compare(bags, cfg, methods, out: Path, executor) -> dict:
             summary = learn(bags, replace(cfg, model=replace(cfg.model, method=method)), partial / method,
                             executor=executor)
             rows.append(row_of(method, summary))
-        except LearnError as err:  # e.g. every V diverged on this model: a row that says so
+        except (LearnError, LearnerUnavailable) as err:  # every V diverged, no pyoperon: a row that says so
             log(f"compare: {method}: {err}")
             rows.append(row_of(method, None, str(err)))
     doc = {"name": cfg.name, "plant": cfg.plant, "preset": cfg.preset, "methods": methods, "rows": rows}

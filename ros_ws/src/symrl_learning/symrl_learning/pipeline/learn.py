@@ -23,7 +23,7 @@ import os
 import shutil
 import sys
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -110,10 +110,21 @@ def model_data(episodes, cfg: LearnConfig, min_rows: int | None = None) -> tuple
     return data, excluded
 
 
-def load_data(bags, cfg: LearnConfig, workdir: Path) -> tuple[NarxData, list[dict], dict, LearnConfig, list | None]:
-    """The NARX rows of the bags, the model.domain rules applied (then ``subsample``); per-bag info; what
-    the rules left out; the config, with its layout chosen from the data when its lags are ``auto``
-    (pipeline/lags.py), and that choice's table (None: the layout as written)."""
+@dataclass
+class Loaded:
+    """What ``load_data`` read: the rows to learn from and where they came from."""
+
+    data: NarxData  # the NARX rows, the model rules applied, then ``subsample``d
+    info: list[dict]  # per bag
+    excluded: dict  # rows each model rule left out
+    cfg: LearnConfig  # with its layout chosen from the data when its lags are ``auto``
+    lag_table: list | None  # that choice (pipeline/lags.py); None: the layout as written
+    full: NarxData  # the rows before ``subsample``: free runs need consecutive rows
+    picked: np.ndarray  # row i of ``data`` is row picked[i] of ``full``
+
+
+def load_data(bags, cfg: LearnConfig, workdir: Path) -> Loaded:
+    """The NARX rows of the bags, the model.domain rules applied (then ``subsample``)."""
     episodes, info = [], []
     for i, bag in enumerate(bags):
         eps, bag_info = read_bag(bag, cfg, workdir, i)
@@ -126,11 +137,12 @@ def load_data(bags, cfg: LearnConfig, workdir: Path) -> tuple[NarxData, list[dic
             figs = ", ".join(f"{o} {e:.3e}" for o, e in row["val_rmse"].items()) if "val_rmse" in row else row["error"]
             log(f"lags ny {row['ny']} nu {row['nu']} ({row['regressors']} regressors): least-squares val RMSE "
                 f"{figs}" + ("  <- chosen" if row.get("chosen") else ""))
-    data, excluded = model_data(episodes, cfg)
-    if cfg.subsample is not None and cfg.subsample < len(data):
+    full, excluded = model_data(episodes, cfg)
+    picked = np.arange(len(full))
+    if cfg.subsample is not None and cfg.subsample < len(full):
         rng = np.random.default_rng(stage_seed(cfg.seed, 0))
-        data = data.subset(np.sort(rng.choice(len(data), cfg.subsample, replace=False)))
-    return data, info, excluded, cfg, lag_table
+        picked = np.sort(rng.choice(len(full), cfg.subsample, replace=False))
+    return Loaded(full.subset(picked), info, excluded, cfg, lag_table, full, picked)
 
 
 def check_episodes(bag, episodes, expected: str | None) -> bool | None:
@@ -186,14 +198,15 @@ def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor
 
 
 def _fit_library_model(cfg: LearnConfig, train: NarxData, val: NarxData, weights=None):
-    """The process model of a library learner (model.method least_squares or sindy): one fit per output."""
+    """The process model of a learner other than SNGP (model.method least_squares, sindy, operon): one fit
+    per output."""
     w_train, w_val = weights if weights is not None else (None, None)
     layout, s = cfg.layout, cfg.model
     models, metrics, seconds = {}, {}, {}
     for i, name in enumerate(layout.outputs):
         expr, train_rmse, val_rmse, secs = fit_basis_model(
             s.method, train.X, train.Y[:, i], val.X, val.Y[:, i], layout.columns, s.functions, s.degree,
-            w_train, w_val)
+            w_train, w_val, seconds=s.operon_seconds, seed=stage_seed(cfg.seed, 1 + i))
         models[name] = expr
         metrics[name] = {"val_rmse": val_rmse, "train_rmse": train_rmse, "run_rmses": [val_rmse],
                          "readable": readable(expr, val.X, val.Y[:, i])}
@@ -318,13 +331,16 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None) -> di
         shutil.rmtree(partial)  # a previous interrupted run: start over
     partial.mkdir(parents=True)
 
-    data, data_info, excluded, cfg, lag_table = load_data(bags, cfg, partial)
+    loaded_data = load_data(bags, cfg, partial)
+    data, data_info, excluded, cfg, lag_table = (loaded_data.data, loaded_data.info, loaded_data.excluded,
+                                                 loaded_data.cfg, loaded_data.lag_table)
     train_rows, val_rows = data.split_rows(cfg.train_fraction, cfg.split_seed)
     train, val = data.subset(train_rows), data.subset(val_rows)
     log(f"{len(data)} NARX rows from {len(bags)} bag(s): {len(train)} train, {len(val)} validation")
 
     model, model_seconds = fit_process_model(cfg, train, val, executor)
-    multistep = multistep_errors(cfg, model, data, val_rows)
+    # Free runs step through consecutive rows: those of the data before subsampling.
+    multistep = multistep_errors(cfg, model, loaded_data.full, loaded_data.picked[val_rows])
     provenance = {"bags": data_info, "config": cfg.source, "preset": cfg.preset, "seed": cfg.seed,
                   "model_method": cfg.model.method, "multistep": multistep, "code_version": code_version()}
     if lag_table is not None:
