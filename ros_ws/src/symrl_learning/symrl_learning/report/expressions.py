@@ -4,7 +4,8 @@ The files keep every coefficient at full precision (that is what loads);
 what people read — logs, summaries, the ``readable`` field of model.json — is
 this form: each constant rounded to the fewest significant digits that keep
 the validation RMSE within 1 % of the full-precision one (measured, not
-assumed), then expanded by sympy so that like terms merge, in names such as
+assumed), then, for expressions of at most MAX_EXPAND_OPS operations, expanded
+by sympy so that like terms merge, in names such as
 ``alpha[k]`` and ``u[k-1]``.
 """
 
@@ -16,6 +17,9 @@ from symrl_learning.sngp.expression import Call, Const, Var
 from symrl_learning.sngp.model import SymbolicExpression
 
 SLACK = 0.01  # rounding may cost at most this fraction of the validation RMSE
+# Expanding products of sums grows exponentially with their nesting: a hopper model of cubes of sums
+# held learn for minutes. Larger expressions are written rounded and named, not expanded.
+MAX_EXPAND_OPS = 120
 
 
 def _round(value: float, digits: int) -> float:
@@ -58,6 +62,8 @@ def readable(expr: SymbolicExpression, X_val, y_val) -> str:
     digits = digits_that_matter(expr, np.asarray(X_val, float), np.asarray(y_val, float))
     symbols = [sympy.Symbol(name) for name in expr.variables]
     plain = rounded(expr, digits).to_sympy(symbols)
+    if sympy.count_ops(plain) > MAX_EXPAND_OPS:
+        return sympy.sstr(plain, full_prec=False)
     expanded = sympy.expand(plain)
     best = min((plain, expanded), key=lambda e: len(sympy.sstr(e, full_prec=False)))
     return sympy.sstr(best, full_prec=False)
