@@ -28,6 +28,10 @@ from symrl_common.processes import executable
 from symrl_learning.io.bags import read_measurements
 from symrl_plants.specs import HOPPER
 
+# The story's fixture records 15000 lockstep samples and learns at the small preset: 150 s on a quiet
+# machine, 297 s on 2026-12-17 (a noisy one); the suite's 300 s per test is too tight for it.
+pytestmark = pytest.mark.timeout(900)
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "ros_ws" / "src" / "symrl_learning" / "config"
 
