@@ -39,8 +39,8 @@ def fit_basis_model(method: str, X_train, y_train, X_val, y_val, variables, func
     """(SymbolicExpression, train RMSE, validation RMSE, seconds) of a learner other than SNGP.
 
     ``degree``: the library's (least squares, SINDy); ``seconds`` and ``seed``: Operon's budget and seed."""
-    if method not in BASIS_METHODS and method != "operon":
-        raise ValueError(f"model.method {method!r}: the learners besides sngp are {sorted(BASIS_METHODS) + ['operon']}")
+    if method not in METHODS[1:]:
+        raise ValueError(f"model.method {method!r}: the learners besides sngp are {list(METHODS[1:])}")
     from symrl_learning.sngp.runs import rmse
 
     t0 = time.perf_counter()
@@ -51,5 +51,5 @@ def fit_basis_model(method: str, X_train, y_train, X_val, y_val, variables, func
     else:
         features = library(len(variables), degree, functions)
         expr = BASIS_METHODS[method](features, X_train, y_train, X_val, y_val, tuple(variables), w_train, w_val)
-    seconds = time.perf_counter() - t0
-    return (expr, rmse(expr.predict(X_train), y_train, w_train), rmse(expr.predict(X_val), y_val, w_val), seconds)
+    elapsed = time.perf_counter() - t0
+    return (expr, rmse(expr.predict(X_train), y_train, w_train), rmse(expr.predict(X_val), y_val, w_val), elapsed)

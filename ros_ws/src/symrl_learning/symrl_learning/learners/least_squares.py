@@ -8,16 +8,22 @@ from symrl_learning.learners.basis import basis_matrix
 from symrl_learning.sngp.model import SymbolicExpression
 
 
+def weighted_design(B: np.ndarray, y: np.ndarray, w=None) -> tuple[np.ndarray, np.ndarray]:
+    """[1, B] and y, each row scaled by sqrt(w): a weighted least-squares problem as an ordinary one."""
+    A = np.column_stack([np.ones(len(B)), B])
+    if w is None:
+        return A, y
+    root = np.sqrt(np.asarray(w, dtype=float))
+    return A * root[:, None], y * root
+
+
 def solve(B: np.ndarray, y: np.ndarray, w=None) -> tuple[float, np.ndarray]:
     """(intercept, coef) minimising the (weighted) squared error of intercept + B @ coef.
 
     Columns are scaled to unit norm first: the polynomial libraries are badly
     conditioned (an angle of 10 rad cubed beside a voltage of 0.1 V).
     """
-    A = np.column_stack([np.ones(len(B)), B])
-    if w is not None:
-        root = np.sqrt(np.asarray(w, dtype=float))
-        A, y = A * root[:, None], y * root
+    A, y = weighted_design(B, y, w)
     scale = np.linalg.norm(A, axis=0)
     scale[scale == 0] = 1.0
     sol, *_ = np.linalg.lstsq(A / scale, y, rcond=None)

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from symrl_learning.learners.basis import basis_matrix
+from symrl_learning.learners.least_squares import weighted_design
 from symrl_learning.sngp.model import SymbolicExpression
 
 THRESHOLDS = (0.0, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1)
@@ -24,10 +25,7 @@ def stlsq(B, y, threshold, w=None) -> tuple[float, np.ndarray]:
     """(intercept, coef) of PySINDy's STLSQ on the columns of B (and a constant)."""
     import pysindy as ps
 
-    A = np.column_stack([np.ones(len(B)), B])
-    if w is not None:
-        root = np.sqrt(np.asarray(w, dtype=float))
-        A, y = A * root[:, None], y * root
+    A, y = weighted_design(B, y, w)
     # normalize_columns: the threshold applies to columns of unit norm, not to raw coefficients
     # whose scale the units decide. alpha: the ridge term PySINDy adds, kept negligible.
     opt = ps.STLSQ(threshold=threshold, alpha=1e-12, normalize_columns=True, max_iter=50)

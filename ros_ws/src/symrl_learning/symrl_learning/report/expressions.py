@@ -41,16 +41,13 @@ def rounded(expr: SymbolicExpression, digits: int) -> SymbolicExpression:
                               expr.variables)
 
 
-def _rmse(expr, X, y) -> float:
-    with np.errstate(all="ignore"):
-        return float(np.sqrt(np.mean((expr.predict(X) - y) ** 2)))
-
-
 def digits_that_matter(expr: SymbolicExpression, X, y) -> int:
     """The fewest significant digits (2..17) whose rounding keeps the RMSE on (X, y) within SLACK."""
-    full = _rmse(expr, X, y)
+    from symrl_learning.sngp.runs import rmse
+
+    full = rmse(expr.predict(X), y)
     for digits in range(2, 17):
-        if _rmse(rounded(expr, digits), X, y) <= full * (1 + SLACK) + 1e-300:
+        if rmse(rounded(expr, digits).predict(X), y) <= full * (1 + SLACK) + 1e-300:
             return digits
     return 17
 

@@ -135,7 +135,8 @@ def verdicts(rows) -> list[str]:
     for name, r in ok.items():
         if name == "sngp":
             continue
-        ratio = max(r["one_step_val_rmse"][o] / ref["one_step_val_rmse"][o] for o in ref["one_step_val_rmse"])
+        ratio = max(r["one_step_val_rmse"][o] / max(ref["one_step_val_rmse"][o], 1e-300)  # an exact SNGP fit: 0
+                    for o in ref["one_step_val_rmse"])
         speed = ref["fit_s"] / r["fit_s"] if r["fit_s"] > 0 else float("inf")
         if ref["starts"] is not None:
             good = r["starts_reached"] >= ref["starts_reached"]
