@@ -112,12 +112,12 @@ def main():
     print(f"bags: {[str(b) for b in bags]}; preset {args.preset}; {os.cpu_count()} cores", flush=True)
 
     # Rounds interleave the four engines, so that a slow spell of the shared machine falls on all of
-    # them; the figures below are medians over the rounds.
+    # them, each round in a rotated order (no engine always runs last); the figures are medians over rounds.
     engines = (("embedded 1", ["--jobs", "1"]), ("embedded 2", ["--jobs", "2"]),
                ("dask 1", ["--scheduler", "local:1"]), ("dask 2", ["--scheduler", "local:2"]))
     rounds: dict[str, list] = {name: [] for name, _ in engines}
     for k in range(args.repeat):
-        for name, engine in engines:
+        for name, engine in engines[k % len(engines):] + engines[:k % len(engines)]:
             r = run_learn(bags[:1], cfg, args.preset, out / f"{name.replace(' ', '_')}_r{k}", engine)
             rounds[name].append(r)
             print(f"round {k + 1} {name:11s}: {r['wall_s']:6.1f} s wall (learn {r['learn_s']:.1f} s); peak RSS learn "

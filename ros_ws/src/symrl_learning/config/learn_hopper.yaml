@@ -37,6 +37,10 @@ presets:
   small:                     # the CI's hopper story: about 2.5 minutes on 2 cores (see tests/test_hopper_story.py)
     model: {n_runs: 8}
     value: {n_runs: 8, n_iterations: 30}
+  contact:                   # beyond the paper (README, "Outputs with a bound"): lags from the data, the foot's floor
+    layout: {ny: auto, nu: auto, max_lag: 3}
+    model: {bounds: {y2: [0.0, null]}, degree: 3, n_runs: 8}
+    value: {n_runs: 8, n_iterations: 30}
   tiny:
     model: {population_size: 100, n_epochs: 2, epoch_length: 100, n_runs: 2}
     value: {population_size: 100, generations_per_iteration: 20, n_runs: 2, n_iterations: 4}

@@ -125,6 +125,42 @@ def test_the_documented_worker_variables_are_what_dask_reads_as_the_worker_confi
         assert dask.config.get(key, config=read) == value, key  # dask reads '_' and '-' as one
 
 
+def worker_variables(client) -> set:
+    names = ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS")
+    return set(client.run(lambda: tuple(os.environ.get(n) for n in names)).values())  # one per worker
+
+
+def test_workers_with_a_nanny_keep_glibc_s_own_malloc_thresholds(tmp_path):
+    """The nanny's MALLOC_TRIM_THRESHOLD_ makes every large array a fresh mmap (executor.py: 22 % slower
+    value iteration); local:N and a hand-started worker with the documented variables both go without it,
+    and keep the nanny's one BLAS thread."""
+    from symrl_learning.parallel.executor import DaskExecutor
+
+    assert "MALLOC_TRIM_THRESHOLD_" not in os.environ  # else every worker would inherit it anyway
+    ex = DaskExecutor("local:1")
+    try:
+        assert worker_variables(ex.client) == {(None, "1")}
+    finally:
+        ex.close()
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, **worker_environment()}
+    procs = [subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
+                               "--no-show"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        procs.append(subprocess.Popen([DASK, "worker", address, "--nthreads", "1", "--no-dashboard"], env=env,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        from distributed import Client
+
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(1, timeout=60)
+            assert worker_variables(client) == {(None, "1")}
+    finally:
+        for proc in reversed(procs):
+            proc.terminate()
+            proc.wait(20)
+
+
 def test_local_workers_give_the_bytes_of_one_process(arm_bag, embedded, tmp_path):
     res = learn(arm_bag, tmp_path / "out", "--jobs", "2")
     assert res.returncode == 0, res.stderr[-3000:]

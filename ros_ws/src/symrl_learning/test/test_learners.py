@@ -105,15 +105,24 @@ def _linear(coef):
     return SymbolicExpression(tuple(parse(f"x{i}", 4) for i in range(4)), tuple(coef), 0.0, NAMES)
 
 
-def test_compare_runs_every_learner_to_a_policy_on_the_same_split(simulated_bag, tmp_path):
+def test_compare_runs_every_learner_to_a_policy_on_the_same_split(simulated_bag, tmp_path, capsys):
     from pathlib import Path
+
+    import yaml
 
     config = Path(__file__).resolve().parents[1] / "config"
     bag = tmp_path / "bag"
     simulated_bag(bag, "arm", config / "protocol_arm.yaml", 0)
+    doc = yaml.safe_load((config / "learn_arm.yaml").read_text())
+    doc["layout"] = {"outputs": ["alpha"], "ny": "auto", "nu": 2, "max_lag": 2}  # screened once for all three
+    (tmp_path / "learn_arm.yaml").write_text(yaml.safe_dump(doc))
     out = tmp_path / "cmp"
-    assert learn_main([str(bag), "--config", str(config / "learn_arm.yaml"), "--preset", "tiny", "--jobs", "1",
+    assert learn_main([str(bag), "--config", str(tmp_path / "learn_arm.yaml"), "--preset", "tiny", "--jobs", "1",
                        "--compare", "sngp,least_squares,sindy", "--out", str(out)]) == 0
+    assert capsys.readouterr().err.count("lags ny 1 nu 2") == 1
+    screens = [json.loads((out / m / "report" / "summary.json").read_text())["lag_screen"]
+               for m in ("sngp", "least_squares", "sindy")]
+    assert screens[0] == screens[1] == screens[2] and sum(bool(r.get("chosen")) for r in screens[0]) == 1
     doc = json.loads((out / "comparison.json").read_text())
     assert [r["method"] for r in doc["rows"]] == ["sngp", "least_squares", "sindy"]
     for r in doc["rows"]:
@@ -191,3 +200,86 @@ def test_operon_where_installed_gives_a_symrl_expression(rows):
     # Two seconds of search on an easy target: far better than the mean, and reloadable text.
     assert val < 0.1 * np.std(yv) and seconds < 30
     assert [to_text(parse(t, 4)) for t in expr.feature_texts] == expr.feature_texts
+
+
+def clipped_episodes(lo=0.0, hi=None, n=3, steps=300):
+    """A second-order system whose output stops at a floor (and a ceiling): the hopper's foot at the ground."""
+    rng = np.random.default_rng(7)
+    episodes = []
+    for e in range(n):
+        u = rng.uniform(-1, 1, steps - 1)
+        y = [0.2, 0.1]
+        for k in range(1, steps - 1):
+            g = 0.02 + 1.5 * y[k] - 0.7 * y[k - 1] + 0.3 * u[k] + 0.1 * u[k - 1] * y[k]
+            y.append(float(np.clip(g, -np.inf if lo is None else lo, np.inf if hi is None else hi)))
+        episodes.append(Episode(np.array(y)[:, None], u, f"episode {e}", 0))
+    return episodes
+
+
+@pytest.mark.parametrize("bounds", [(0.0, None), (None, 0.3), (0.0, 0.3)])
+def test_a_bounded_output_is_fitted_inside_its_clip(bounds):
+    layout = NarxLayout(("alpha",), 2, 2, "u")
+    data = build_dataset(clipped_episodes(*bounds), layout)
+    y = data.Y[:, 0]
+    at = np.isclose(y, bounds[0]) if bounds[0] is not None else np.isclose(y, bounds[1])
+    assert 0.1 < at.mean() < 0.7  # the limit is hit often: a smooth model cannot fit this
+    train, val = data.split(2 / 3, 0)
+    args = (train.X, train.Y[:, 0], val.X, val.Y[:, 0], layout.columns, (), 2)
+    _, _, plain, _ = fit_basis_model("least_squares", *args)
+    expr, _, clipped, _ = fit_basis_model("least_squares", *args, bounds=bounds)
+    assert plain > 1e-3 and clipped < 1e-9, (plain, clipped)
+    lo, hi = bounds
+    pred = expr.predict(val.X)
+    assert (lo is None or pred.min() >= lo) and (hi is None or pred.max() <= hi)
+    # the file format's text, parsed back, predicts the same bits (nothing executed on loading)
+    back = type(expr)(tuple(parse(to_text(f), 4) for f in expr.features), expr.coef, expr.intercept, expr.variables)
+    assert np.array_equal(back.predict(val.X), pred)
+
+
+def test_learn_refits_sngp_s_best_run_and_the_lag_screen_inside_model_bounds(tmp_path):
+    from dataclasses import replace
+    from pathlib import Path
+
+    from symrl_learning.io.learn_config import load_config
+    from symrl_learning.parallel import InlineExecutor
+    from symrl_learning.pipeline.lags import choose_layout
+    from symrl_learning.pipeline.learn import fit_process_model
+
+    episodes = clipped_episodes()
+    cfg = load_config(Path(__file__).resolve().parents[1] / "config" / "learn_arm.yaml", "tiny")
+    cfg = replace(cfg, model=replace(cfg.model, functions=("mul", "add", "sub")))
+    layout = NarxLayout(("alpha",), 2, 2, "u")
+    train, val = build_dataset(episodes, layout).split(2 / 3, 0)
+    plain, _ = fit_process_model(replace(cfg, layout=layout), train, val, InlineExecutor())
+    bounded, _ = fit_process_model(replace(cfg, layout=layout, model_bounds={"alpha": (0.0, None)}), train, val,
+                                   InlineExecutor())
+    assert bounded.metrics["alpha"]["val_rmse"] < plain.metrics["alpha"]["val_rmse"] / 10
+    assert bounded.predict(val.X).min() >= 0.0
+    # The screen fits inside the clip too, so it sees the true order (ny 2, nu 2), not the floor's blur.
+    screened, table = choose_layout(replace(cfg, lag_search=((1, 2, 3), (1, 2)), model_bounds={"alpha": (0.0, None)},
+                                            model=replace(cfg.model, degree=2)),
+                                    lambda lay: build_dataset(episodes, lay))
+    assert (screened.layout.ny, screened.layout.nu) == (2, 2), table
+
+
+@pytest.mark.parametrize("bounds,expect", [
+    ({"beta": [0.0, None]}, "model.bounds: 'beta' is not an output"),
+    ({"alpha": [None, None]}, "model.bounds.alpha: must be [low, high] with null"),
+    ({"alpha": [1.0, 0.0]}, "model.bounds.alpha: low must be below high"),
+    ({"alpha": ["a", 1.0]}, "model.bounds.alpha: bounds must be finite numbers or null"),
+])
+def test_bad_model_bounds_are_refused_by_name(tmp_path, bounds, expect):
+    from pathlib import Path
+
+    import yaml
+
+    from symrl_learning.io.learn_config import ConfigError, load_config
+
+    doc = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "learn_arm.yaml").read_text())
+    doc["model"]["bounds"] = bounds
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(doc))
+    with pytest.raises(ConfigError, match=expect.replace("[", r"\[")):
+        load_config(tmp_path / "c.yaml")
+    doc["model"]["bounds"] = {"alpha": [0.0, None]}
+    (tmp_path / "ok.yaml").write_text(yaml.safe_dump(doc))
+    assert load_config(tmp_path / "ok.yaml").model_bounds == {"alpha": (0.0, None)}

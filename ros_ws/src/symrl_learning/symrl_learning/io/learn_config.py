@@ -84,6 +84,7 @@ class LearnConfig:
     model_domain: dict  # output -> (lo, hi): model rows have every lag and the target inside
     model_max_step: dict  # output -> bound: model rows whose samples change by more per Ts are left out
     model_skip_after_reset: int  # the first N rows of every episode are left out of model fitting
+    model_bounds: dict  # output -> (lo or None, hi or None): its model is clipped there (learners/bounded.py)
     preset: str | None
     # layout lags to choose from the data ((ny options), (nu options)); None: the layout as written
     lag_search: tuple | None = None
@@ -199,11 +200,17 @@ def _lag_search(doc, where: str):
     return doc, (options["ny"], options["nu"])
 
 
-def _domain(sec: _Section, layout: NarxLayout) -> dict:
-    out = {}
-    for name in list(sec.doc):
+def _output_names(sec: _Section, layout: NarxLayout) -> list[str]:
+    """The keys of a per-output section (model.domain, ...), each checked to be an output."""
+    for name in sec.doc:
         if name not in layout.outputs:
             raise ConfigError(f"{sec.where}: {name!r} is not an output {list(layout.outputs)}")
+    return list(sec.doc)
+
+
+def _domain(sec: _Section, layout: NarxLayout) -> dict:
+    out = {}
+    for name in _output_names(sec, layout):
         bounds = sec.raw(name)
         try:
             lo, hi = (float(b) for b in bounds)
@@ -217,11 +224,30 @@ def _domain(sec: _Section, layout: NarxLayout) -> dict:
 
 def _bounds(sec: _Section, layout: NarxLayout) -> dict:
     out = {}
-    for name in list(sec.doc):
-        if name not in layout.outputs:
-            raise ConfigError(f"{sec.where}: {name!r} is not an output {list(layout.outputs)}")
+    for name in _output_names(sec, layout):
         out[name] = sec.float(name, 0.0, math.inf, open_lo=True)
     return out
+
+
+def _output_bounds(sec: _Section, layout: NarxLayout) -> dict:
+    """model.bounds: {output: [low, high]}, either side null (none), e.g. {y2: [0.0, null]} for a floor."""
+    out = {}
+    for name in _output_names(sec, layout):
+        value = sec.raw(name)
+        where = f"{sec.where}.{name}"
+        if not isinstance(value, list) or len(value) != 2 or all(v is None for v in value):
+            raise ConfigError(f"{where}: must be [low, high] with null for no bound on a side, got {value!r}")
+        lo, hi = (None if v is None else _finite(v, where) for v in value)
+        if lo is not None and hi is not None and not lo < hi:
+            raise ConfigError(f"{where}: low must be below high, got [{lo}, {hi}]")
+        out[name] = (lo, hi)
+    return out
+
+
+def _finite(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{where}: bounds must be finite numbers or null, got {value!r}")
+    return float(value)
 
 
 def model_rows(cfg: LearnConfig, data) -> tuple[np.ndarray, dict[str, int]]:
@@ -335,6 +361,7 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
     domain = _domain(value.section("domain", {}), layout)
     model_domain = _domain(model.section("domain", {}), layout)
     model_max_step = _bounds(model.section("max_step", {}), layout)
+    model_bounds = _output_bounds(model.section("bounds", {}), layout)
     check = top.section("physical_check", {})
     if check.doc and (spec is None or spec.model is None):
         raise ConfigError(f"{source}.physical_check: the plant {plant!r} has no simulation model in "
@@ -369,6 +396,7 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
         model_domain=model_domain,
         model_max_step=model_max_step,
         model_skip_after_reset=model.int("skip_after_reset", 0, default=0),
+        model_bounds=model_bounds,
         preset=preset,
         lag_search=lag_search,
     )

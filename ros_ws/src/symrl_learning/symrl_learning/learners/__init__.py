@@ -9,6 +9,10 @@
 - ``operon``, where pyoperon is installed: Operon's tree search for
   ``model.operon_seconds``, its tree's terms refitted by least squares (operon.py).
 
+An output with ``model.bounds`` (the hopper's foot at the ground) gets, from
+whichever learner, the learner's features with their coefficients refitted
+inside a clip (bounded.py).
+
 The library is every monomial of the model's input columns up to
 ``model.degree``, plus each unary function of ``model.functions`` applied to
 each column (``sin(x0)``, ``sign(x2)``, ...): the function set the config
@@ -24,7 +28,7 @@ import time
 
 import numpy as np
 
-from symrl_learning.learners import least_squares, operon, sindy
+from symrl_learning.learners import bounded, least_squares, operon, sindy
 from symrl_learning.learners.basis import library
 from symrl_learning.learners.operon import LearnerUnavailable
 
@@ -35,10 +39,11 @@ __all__ = ["METHODS", "LearnerUnavailable", "fit_basis_model"]
 
 
 def fit_basis_model(method: str, X_train, y_train, X_val, y_val, variables, functions, degree: int,
-                    w_train=None, w_val=None, seconds: float = 60.0, seed: int = 0) -> tuple:
+                    w_train=None, w_val=None, seconds: float = 60.0, seed: int = 0, bounds=None) -> tuple:
     """(SymbolicExpression, train RMSE, validation RMSE, seconds) of a learner other than SNGP.
 
-    ``degree``: the library's (least squares, SINDy); ``seconds`` and ``seed``: Operon's budget and seed."""
+    ``degree``: the library's (least squares, SINDy); ``seconds`` and ``seed``: Operon's budget and seed;
+    ``bounds``: (low, high) of a bounded output (bounded.py), either None for no bound on that side."""
     if method not in METHODS[1:]:
         raise ValueError(f"model.method {method!r}: the learners besides sngp are {list(METHODS[1:])}")
     from symrl_learning.sngp.runs import rmse
@@ -51,5 +56,7 @@ def fit_basis_model(method: str, X_train, y_train, X_val, y_val, variables, func
     else:
         features = library(len(variables), degree, functions)
         expr = BASIS_METHODS[method](features, X_train, y_train, X_val, y_val, tuple(variables), w_train, w_val)
+    if bounds is not None:
+        expr = bounded.refit(expr, X_train, y_train, bounds, w_train)
     elapsed = time.perf_counter() - t0
     return (expr, rmse(expr.predict(X_train), y_train, w_train), rmse(expr.predict(X_val), y_val, w_val), elapsed)

@@ -100,23 +100,48 @@ class ExecutorError(RuntimeError):
 # health every 20 ms, the system monitor samples psutil every 500 ms, the memory monitor every 100 ms.
 # Each wake takes the GIL from a run that is numpy calls on small arrays. Measured at the arm's demo
 # preset (scripts/bench_scaleout.py): with the defaults, Dask cost 26 % (1 worker) and 40 % (2) of wall
-# time against the embedded engine; with the profiler off, 14 % and 27 %, and a run's own CPU time was
-# 5-10 % higher in the worker than inline (15.5/14.0/14.5 s against 13.8/12.7/13.2 s, same seeds). With
-# the slower ticks below the same runs took 14.3/13.6/12.9 s. These settings change no result; they
-# go to LocalCluster's workers (local:N); workers started by hand take them as DASK_* environment
-# variables (README, "Learning on a Dask cluster").
+# time against the embedded engine; with the profiler off, 14 % and 27 %; with the slower ticks below,
+# a run's own CPU time still 10-25 % above the same run inline.
+#
+# That last gap is the nanny's MALLOC_TRIM_THRESHOLD_=65536 (set in every worker's environment before it
+# starts). Setting any glibc malloc threshold by hand turns off glibc's moving mmap threshold, so every
+# array of 128 KiB or more is a fresh mmap and munmap, and its pages fault in again each time. Measured
+# with `perf stat` on one value-iteration run of the arm's demo preset (2026-12-17): 18.3 s and 51 000 page
+# faults as it is, 22.4 s and 794 000 page faults with the nanny's variable. Dask sets it so that freed
+# memory goes back to the system; a value-iteration worker here stays flat at about 290 MB without it
+# (scripts/bench_scaleout.py prints each worker's peak). None unsets it (Dask's own convention), and the
+# nanny's other variables (one BLAS thread per worker) stay.
+#
+# These settings change no result; they go to LocalCluster's workers (local:N); workers started by hand
+# take them as DASK_* environment variables (worker_environment(); README, "Learning on a Dask cluster").
+NANNY_ENVIRON = "distributed.nanny.pre-spawn-environ"
 WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
     "distributed.admin.system-monitor.interval": "5s",
     "distributed.worker.memory.monitor-interval": "1s",
+    NANNY_ENVIRON + ".MALLOC_TRIM_THRESHOLD_": None,
 }
 
 
+def _dask_variable(key: str) -> str:
+    return "DASK_" + key.upper().replace(".", "__").replace("-", "_")
+
+
 def worker_environment() -> dict[str, str]:
-    """WORKER_CONFIG as the DASK_* environment variables a worker started by hand reads."""
-    return {"DASK_" + key.upper().replace(".", "__").replace("-", "_"): str(value)
-            for key, value in WORKER_CONFIG.items()}
+    """WORKER_CONFIG as the DASK_* environment variables a worker started by hand reads.
+
+    The nanny's variables go as one dict literal: Dask lower-cases the name of a DASK_* variable,
+    and an environment variable's name is case-sensitive."""
+    env, nanny = {}, {}
+    for key, value in WORKER_CONFIG.items():
+        if key.startswith(NANNY_ENVIRON + "."):
+            nanny[key[len(NANNY_ENVIRON) + 1:]] = value
+        else:
+            env[_dask_variable(key)] = str(value)
+    if nanny:
+        env[_dask_variable(NANNY_ENVIRON)] = repr(nanny)
+    return env
 
 
 class DaskExecutor(InlineExecutor):

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import os
 import shutil
+import tempfile
 from dataclasses import replace
 from pathlib import Path
 
 from symrl_learning.io.jsonfile import write_json_atomic, write_text_atomic
 from symrl_learning.learners import METHODS, LearnerUnavailable
-from symrl_learning.pipeline.learn import LearnError, learn, log
+from symrl_learning.pipeline.learn import LearnError, learn, load_data, log
 from symrl_learning.report.summary import comparison_md
 
 
@@ -50,6 +51,10 @@ def row_of(method: str, summary: dict | None, error: str | None = None) -> dict:
         "cumulative_reward": summary["selection"]["cumulative_reward"],
         "starts_reached": None if not check else sum(r["reached"] for r in check),
         "starts": None if not check else len(check),
+        # On the physical model, start by start; beside it the plant's heuristic where it has one (hopper: eq. 13).
+        "physical_rewards": None if not check else [r["cumulative_reward"] for r in check],
+        "baseline_rewards": None if not check or any(r.get("baseline_reward") is None for r in check)
+        else [r["baseline_reward"] for r in check],
         "wall_s": summary["wall_time_s"],
     }
 
@@ -62,12 +67,16 @@ def compare(bags, cfg, methods, out: Path, executor) -> dict:
     if partial.exists():
         shutil.rmtree(partial)
     partial.mkdir(parents=True)
-    rows = []
+    rows, lag_table = [], None
+    if cfg.lag_search:  # once for every learner: the same layout, and the screen's minutes paid once
+        with tempfile.TemporaryDirectory() as tmp:  # (where a bag cut short is recovered; each learn recovers its own)
+            loaded = load_data(bags, cfg, Path(tmp))
+        cfg, lag_table = loaded.cfg, loaded.lag_table
     for i, method in enumerate(methods, 1):
         log(f"compare {i}/{len(methods)}: model.method {method}")
         try:
             summary = learn(bags, replace(cfg, model=replace(cfg.model, method=method)), partial / method,
-                            executor=executor)
+                            executor=executor, lag_table=lag_table)
             rows.append(row_of(method, summary))
         except (LearnError, LearnerUnavailable) as err:  # every V diverged, no pyoperon: a row that says so
             log(f"compare: {method}: {err}")

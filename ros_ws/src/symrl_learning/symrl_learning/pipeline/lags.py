@@ -44,7 +44,8 @@ def screen(cfg, rows_of) -> list[dict]:
             errs = {}
             for i, name in enumerate(layout.outputs):
                 _, _, err, _ = fit_basis_model("least_squares", train.X, train.Y[:, i], val.X, val.Y[:, i],
-                                               layout.columns, cfg.model.functions, cfg.model.degree)
+                                               layout.columns, cfg.model.functions, cfg.model.degree,
+                                               bounds=cfg.model_bounds.get(name))
                 errs[name] = err
             score = float(np.exp(np.mean(np.log(np.maximum(list(errs.values()), 1e-300)))))
             scale = float(np.exp(np.mean(np.log(np.maximum(val.Y.std(axis=0), 1e-300)))))

@@ -37,7 +37,7 @@ from symrl_learning.io.jsonfile import write_json_atomic, write_text_atomic
 from symrl_learning.io.learn_config import LearnConfig, model_rows, value_rows
 from symrl_learning.io.model_file import save_model
 from symrl_learning.io.policy_file import LoadedPolicy, policy_from_dict, policy_to_dict, save_policy
-from symrl_learning.learners import fit_basis_model
+from symrl_learning.learners import bounded, fit_basis_model
 from symrl_learning.parallel import make_executor
 from symrl_learning.pipeline.evaluation import evaluate_starts
 from symrl_learning.pipeline.lags import choose_layout
@@ -50,6 +50,7 @@ from symrl_learning.report.progress import fmt_duration, progress_bar
 from symrl_learning.report.summary import learn_summary
 from symrl_learning.sngp import fit_runs
 from symrl_learning.sngp.model import SymbolicExpression
+from symrl_learning.sngp.runs import rmse
 from symrl_plants.specs import spec_of
 
 
@@ -188,11 +189,19 @@ def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor
                             seed=stage_seed(cfg.seed, 1 + i), executor=executor, progress=progress,
                             sample_weight=w_train, val_sample_weight=w_val, **params)
         best = runs.best
-        models[name] = best.model_
-        metrics[name] = {"val_rmse": runs.best_val_rmse, "train_rmse": float(best.train_rmse_),
-                         "run_rmses": list(runs.run_rmses), "readable": readable(best.model_, val.X, val.Y[:, i])}
+        expr, val_rmse, train_rmse = best.model_, runs.best_val_rmse, float(best.train_rmse_)
+        if name in cfg.model_bounds:  # the best run's features, refitted inside the clip
+            unbounded = val_rmse
+            expr = bounded.refit(expr, train.X, train.Y[:, i], cfg.model_bounds[name], w_train)
+            val_rmse = rmse(expr.predict(val.X), val.Y[:, i], w_val)
+            train_rmse = rmse(expr.predict(train.X), train.Y[:, i], w_train)
+            log(f"model {name}: the best run refitted inside model.bounds {list(cfg.model_bounds[name])}: "
+                f"val RMSE {unbounded:.3e} -> {val_rmse:.3e}")
+        models[name] = expr
+        metrics[name] = {"val_rmse": val_rmse, "train_rmse": train_rmse,
+                         "run_rmses": list(runs.run_rmses), "readable": readable(expr, val.X, val.Y[:, i])}
         seconds[name] = [float(t) for t in runs.seconds]
-        log(f"model {name}: best val RMSE {runs.best_val_rmse:.3e}, median {runs.median_val_rmse:.3e}: "
+        log(f"model {name}: best val RMSE {val_rmse:.3e}, median of the runs {runs.median_val_rmse:.3e}: "
             f"{name}[k+1] = {_clip(metrics[name]['readable'])}")
     return SymbolicModel(layout, models, metrics), seconds
 
@@ -206,7 +215,8 @@ def _fit_library_model(cfg: LearnConfig, train: NarxData, val: NarxData, weights
     for i, name in enumerate(layout.outputs):
         expr, train_rmse, val_rmse, secs = fit_basis_model(
             s.method, train.X, train.Y[:, i], val.X, val.Y[:, i], layout.columns, s.functions, s.degree,
-            w_train, w_val, seconds=s.operon_seconds, seed=stage_seed(cfg.seed, 1 + i))
+            w_train, w_val, seconds=s.operon_seconds, seed=stage_seed(cfg.seed, 1 + i),
+            bounds=cfg.model_bounds.get(name))
         models[name] = expr
         metrics[name] = {"val_rmse": val_rmse, "train_rmse": train_rmse, "run_rmses": [val_rmse],
                          "readable": readable(expr, val.X, val.Y[:, i])}
@@ -317,11 +327,14 @@ def write_report(out: Path, cfg: LearnConfig, summary: dict, rewards: np.ndarray
 
 
 # --- the pipeline ------------------------------------------------------------
-def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None) -> dict:
-    """Learn from ``bags`` into ``out``; the runs on ``executor`` (default: ``jobs`` local workers)."""
+def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None, lag_table=None) -> dict:
+    """Learn from ``bags`` into ``out``; the runs on ``executor`` (default: ``jobs`` local workers).
+
+    ``lag_table``: the lag screen that chose ``cfg``'s layout already (``learn --compare`` screens once for
+    every learner), reported as if this run had screened."""
     if executor is None:
         with make_executor(jobs) as executor:
-            return learn(bags, cfg, out, executor=executor)
+            return learn(bags, cfg, out, executor=executor, lag_table=lag_table)
     t_start = time.monotonic()
     out = Path(out)
     if out.exists():
@@ -332,8 +345,8 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None) -> di
     partial.mkdir(parents=True)
 
     loaded_data = load_data(bags, cfg, partial)
-    data, data_info, excluded, cfg, lag_table = (loaded_data.data, loaded_data.info, loaded_data.excluded,
-                                                 loaded_data.cfg, loaded_data.lag_table)
+    data, data_info, excluded, cfg = loaded_data.data, loaded_data.info, loaded_data.excluded, loaded_data.cfg
+    lag_table = loaded_data.lag_table if loaded_data.lag_table is not None else lag_table
     train_rows, val_rows = data.split_rows(cfg.train_fraction, cfg.split_seed)
     train, val = data.subset(train_rows), data.subset(val_rows)
     log(f"{len(data)} NARX rows from {len(bags)} bag(s): {len(train)} train, {len(val)} validation")

@@ -108,6 +108,9 @@ def comparison_md(doc: dict) -> str:
         header = ["method", *(f"one-step {o}" for o in outputs),
                   *(f"free run {rows[0]['multistep_steps'][lab]} steps {o}" for lab in labels for o in outputs),
                   "fit [s] (runs)", "terms", "size", "reward (own model)", "starts reached"]
+        baseline = any(r.get("baseline_rewards") for r in rows)
+        if baseline:
+            header.append("physical reward per start (heuristic's)")
         table = []
         for r in rows:
             table.append([r["method"], *(_fmt(r["one_step_val_rmse"][o]) for o in outputs),
@@ -117,6 +120,9 @@ def comparison_md(doc: dict) -> str:
                           f"{r['fit_s']:.2f} ({r['fit_runs']})", ", ".join(str(t) for t in r["terms"].values()),
                           ", ".join(str(c) for c in r["complexity"].values()), f"{r['cumulative_reward']:.4g}",
                           "-" if r["starts"] is None else f"{r['starts_reached']}/{r['starts']}"])
+            if baseline:
+                table[-1].append("; ".join(f"{p:.5g} ({b:.5g})" for p, b in zip(r.get("physical_rewards") or [],
+                                                                          r.get("baseline_rewards") or [])) or "-")
         lines += [markdown_table(header, table), ""]
     for r in doc["rows"]:
         if r.get("error"):
