@@ -78,6 +78,11 @@ class Cluster:
                                 env={**os.environ, **(env or {})})
 
     def stop(self):
+        # Workers are killed, not asked: one may still be computing a discarded run (after the Ctrl-C test),
+        # and a worker finishes its task before it exits (10 s of the suite). They hold nothing to keep.
+        for proc in self.workers:
+            if proc.poll() is None:
+                proc.kill()
         for proc in [*self.workers, self.scheduler]:
             if proc.poll() is None:
                 proc.terminate()

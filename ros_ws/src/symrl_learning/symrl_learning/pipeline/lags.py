@@ -2,7 +2,7 @@
 
 Every candidate layout (each auto lag from 1 to M) gets the cheap library
 learner (least squares on model.degree monomials and the model's function set,
-learners/) on its own rows, split as the config says; its score is the
+learners/) on its own rows (as many as ``subsample`` keeps), split as the config says; its score is the
 geometric mean over outputs of the validation RMSE. The chosen layout is the
 one with the fewest regressors among those within PARSIMONY of the best score
 (more lags always fit a little better; a lag that buys under 5 % is not worth

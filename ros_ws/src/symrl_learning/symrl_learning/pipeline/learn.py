@@ -132,18 +132,27 @@ def load_data(bags, cfg: LearnConfig, workdir: Path) -> Loaded:
         episodes += eps
         info.append(bag_info)
     lag_table = None
-    if cfg.lag_search:
-        cfg, lag_table = choose_layout(cfg, lambda lay: model_data(episodes, replace(cfg, layout=lay))[0])
+    if cfg.lag_search:  # each candidate on as many rows as the model will be fitted on (subsample)
+        def rows_of(lay):
+            rows = model_data(episodes, replace(cfg, layout=lay))[0]
+            return rows.subset(subsample_rows(cfg, len(rows)))
+
+        cfg, lag_table = choose_layout(cfg, rows_of)
         for row in lag_table:
             figs = ", ".join(f"{o} {e:.3e}" for o, e in row["val_rmse"].items()) if "val_rmse" in row else row["error"]
             log(f"lags ny {row['ny']} nu {row['nu']} ({row['regressors']} regressors): least-squares val RMSE "
                 f"{figs}" + ("  <- chosen" if row.get("chosen") else ""))
     full, excluded = model_data(episodes, cfg)
-    picked = np.arange(len(full))
-    if cfg.subsample is not None and cfg.subsample < len(full):
-        rng = np.random.default_rng(stage_seed(cfg.seed, 0))
-        picked = np.sort(rng.choice(len(full), cfg.subsample, replace=False))
+    picked = subsample_rows(cfg, len(full))
     return Loaded(full.subset(picked), info, excluded, cfg, lag_table, full, picked)
+
+
+def subsample_rows(cfg: LearnConfig, n: int) -> np.ndarray:
+    """The rows ``subsample`` keeps of n (all of them without one): seeded, sorted."""
+    if cfg.subsample is None or cfg.subsample >= n:
+        return np.arange(n)
+    rng = np.random.default_rng(stage_seed(cfg.seed, 0))
+    return np.sort(rng.choice(n, cfg.subsample, replace=False))
 
 
 def check_episodes(bag, episodes, expected: str | None) -> bool | None:
