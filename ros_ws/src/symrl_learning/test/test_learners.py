@@ -283,3 +283,16 @@ def test_bad_model_bounds_are_refused_by_name(tmp_path, bounds, expect):
     doc["model"]["bounds"] = {"alpha": [0.0, None]}
     (tmp_path / "ok.yaml").write_text(yaml.safe_dump(doc))
     assert load_config(tmp_path / "ok.yaml").model_bounds == {"alpha": (0.0, None)}
+
+
+def test_the_comparison_s_verdict_gives_the_error_ratio_of_every_output():
+    from symrl_learning.report.summary import verdicts
+
+    def row(method, y1, y2, reached, fit_s):
+        return {"method": method, "one_step_val_rmse": {"y1": y1, "y2": y2}, "starts": 2, "starts_reached": reached,
+                "fit_s": fit_s}
+
+    # The hopper's case: least squares worse on y1, far better on y2; an exact SNGP fit divides nothing.
+    text = verdicts([row("sngp", 1e-9, 0.0, 0, 250.0), row("least_squares", 1.5e-9, 6.7e-8, 0, 0.25)])[1]
+    assert "AS GOOD as SNGP here" in text and "1.5x SNGP's on y1" in text and "SNGP's on y2" in text
+    assert "fitted 1e+03x faster" in text

@@ -141,8 +141,11 @@ def verdicts(rows) -> list[str]:
     for name, r in ok.items():
         if name == "sngp":
             continue
-        ratio = max(r["one_step_val_rmse"][o] / max(ref["one_step_val_rmse"][o], 1e-300)  # an exact SNGP fit: 0
-                    for o in ref["one_step_val_rmse"])
+        ratios = {o: r["one_step_val_rmse"][o] / max(ref["one_step_val_rmse"][o], 1e-300)  # an exact SNGP fit: 0
+                  for o in ref["one_step_val_rmse"]}
+        ratio = max(ratios.values())
+        errors = (f"{ratio:.2g}x SNGP's" if len(ratios) == 1
+                  else ", ".join(f"{x:.2g}x SNGP's on {o}" for o, x in ratios.items()))
         speed = ref["fit_s"] / r["fit_s"] if r["fit_s"] > 0 else float("inf")
         if ref["starts"] is not None:
             good = r["starts_reached"] >= ref["starts_reached"]
@@ -152,6 +155,6 @@ def verdicts(rows) -> list[str]:
             good = ratio <= 1.0
             judged = "no physical model to judge a policy on; judged on one-step error"
         verdict = "AS GOOD as SNGP here" if good else "not as good as SNGP here"
-        out.append(f"- {name}: {verdict}: {judged}; one-step error {ratio:.2g}x SNGP's (worst output), "
+        out.append(f"- {name}: {verdict}: {judged}; one-step error {errors}, "
                    f"fitted {speed:.3g}x faster.")
     return out
