@@ -296,3 +296,21 @@ def test_the_comparison_s_verdict_gives_the_error_ratio_of_every_output():
     text = verdicts([row("sngp", 1e-9, 0.0, 0, 250.0), row("least_squares", 1.5e-9, 6.7e-8, 0, 0.25)])[1]
     assert "AS GOOD as SNGP here" in text and "1.5x SNGP's on y1" in text and "SNGP's on y2" in text
     assert "fitted 1e+03x faster" in text
+
+
+def test_bounds_that_leave_too_few_rows_inside_end_learn_with_a_message(simulated_bag, tmp_path, capsys):
+    from pathlib import Path
+
+    import yaml
+
+    config = Path(__file__).resolve().parents[1] / "config"
+    bag = tmp_path / "bag"
+    simulated_bag(bag, "arm", config / "protocol_arm.yaml", 0)
+    doc = yaml.safe_load((config / "learn_arm.yaml").read_text())
+    doc["model"]["bounds"] = {"alpha": [1.0e6, None]}  # no sample of the arm lies above 1e6 rad
+    (tmp_path / "learn_arm.yaml").write_text(yaml.safe_dump(doc))
+    rc = learn_main([str(bag), "--config", str(tmp_path / "learn_arm.yaml"), "--preset", "tiny", "--jobs", "1",
+                     "--method", "least_squares", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "model.bounds: only 0 rows lie strictly inside [1000000.0, None]" in err, err[-2000:]
+    assert not (tmp_path / "out").exists()

@@ -36,6 +36,10 @@ from symrl_learning.sngp.expression import Call, Const, fold_constants
 from symrl_learning.sngp.model import SymbolicExpression
 
 
+class BoundsError(ValueError):
+    """model.bounds cannot be fitted on these rows; the message says why."""
+
+
 def clip(g: np.ndarray, lo: float | None, hi: float | None) -> np.ndarray:
     return np.clip(g, -np.inf if lo is None else lo, np.inf if hi is None else hi)
 
@@ -51,7 +55,7 @@ def fit_coefficients(B: np.ndarray, y: np.ndarray, lo: float | None, hi: float |
     if hi is not None:
         inside &= y < hi
     if inside.sum() <= B.shape[1]:
-        raise ValueError(f"model.bounds: only {int(inside.sum())} rows lie strictly inside [{lo}, {hi}], fewer "
+        raise BoundsError(f"model.bounds: only {int(inside.sum())} rows lie strictly inside [{lo}, {hi}], fewer "
                          f"than the {B.shape[1] + 1} coefficients of the bounded model")
     w_in = None if w is None else np.asarray(w, dtype=float)[inside]
     intercept, coef = solve(B[inside], y[inside], w_in)
