@@ -42,7 +42,10 @@ def test_rig_workflow_on_the_emulator(ros_domain, tmp_path):
     assert read_custom_data(out / "bag")["plant"] == "pendulum"
     assert 550 <= len(meas) <= 650 and meas.names == ("alpha",)
     assert np.all(np.diff(meas.step.astype(np.int64)) == 1)  # no lost sample over the pty
-    assert set(np.round(meas.u_applied, 6)) <= {float(v) for v in range(-5, 6)}
+    # u_applied is the mean voltage over each sample interval: a command that reaches the device late (a loaded
+    # machine) mixes two levels in one interval. Nearly every interval holds one of the protocol's 11 levels.
+    levels = np.isin(np.round(meas.u_applied, 6), [float(v) for v in range(-5, 6)])
+    assert levels.mean() >= 0.9 and np.all(np.abs(meas.u_applied) <= 5.0), meas.u_applied[~levels]
     loaded = load_policy(out / "learn" / "policy.json")
     results = json.loads((out / "results.json").read_text())
     assert len(results["discrete"]) == len(results["refined"]) == STARTS

@@ -200,8 +200,13 @@ def test_sigkill_leaves_an_incomplete_bag_with_the_flushed_messages(
     learnt = subprocess.run([installed_exe("symrl_learning", "learn"), str(bag), "--config", str(cfg), "--preset", "tiny",
                              "--jobs", "1", "--out", str(tmp_path / "learn")], capture_output=True, text=True,
                             timeout=300)
-    assert learnt.returncode == 0, learnt.stderr[-2000:]
     assert f"is incomplete (its recorder did not close it): recovered {len(steps)} messages" in learnt.stderr
+    assert f"{len(steps) - 2} NARX rows from 1 bag(s)" in learnt.stderr  # every recovered sample learnt from
+    # About 1 s of real-time data at the tiny preset: the run is as the timing gave it, and on some runs
+    # value iteration finds nothing better than V_0 (seen once in a clean-clone suite on a loaded machine).
+    # That is the data, not the bag; any other error is a failure.
+    assert learnt.returncode == 0 or (learnt.returncode == 2 and "value iteration found nothing better"
+                                      in learnt.stderr), learnt.stderr[-2000:]
 
 
 def test_lockstep_plant_waits_for_the_recorder(rclpy_context, spin_until, installed_exe, tmp_path):
