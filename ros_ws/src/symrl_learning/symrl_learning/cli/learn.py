@@ -38,7 +38,7 @@ from symrl_learning.core.narx import NarxError
 from symrl_learning.io.bags import BagError
 from symrl_learning.io.jsonfile import ArtifactError
 from symrl_learning.io.learn_config import ConfigError, load_config
-from symrl_learning.learners import METHODS, LearnerUnavailable
+from symrl_learning.learners import METHODS, BoundsError, LearnerUnavailable
 from symrl_learning.parallel import ExecutorError, make_executor
 from symrl_learning.pipeline.compare import compare, parse_methods
 from symrl_learning.pipeline.learn import LearnError, learn
@@ -96,7 +96,7 @@ def main(argv=None):
                 doc = compare(args.bags, cfg, methods, Path(args.out), executor)
             else:
                 summary = learn(args.bags, cfg, Path(args.out), executor=executor)
-    except (ConfigError, BagError, NarxError, LearnError, ArtifactError, LearnerUnavailable) as err:
+    except (ConfigError, BagError, NarxError, LearnError, ArtifactError, LearnerUnavailable, BoundsError) as err:
         print(f"learn: error: {err}", file=sys.stderr)
         return 2
     except ExecutorError as err:

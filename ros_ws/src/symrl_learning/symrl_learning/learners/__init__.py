@@ -30,12 +30,13 @@ import numpy as np
 
 from symrl_learning.learners import bounded, least_squares, operon, sindy
 from symrl_learning.learners.basis import library
+from symrl_learning.learners.bounded import BoundsError
 from symrl_learning.learners.operon import LearnerUnavailable
 
 METHODS = ("sngp", "least_squares", "sindy", "operon")
 BASIS_METHODS = {"least_squares": least_squares.fit, "sindy": sindy.fit}
 
-__all__ = ["METHODS", "LearnerUnavailable", "fit_basis_model"]
+__all__ = ["METHODS", "BoundsError", "LearnerUnavailable", "fit_basis_model"]
 
 
 def fit_basis_model(method: str, X_train, y_train, X_val, y_val, variables, functions, degree: int,

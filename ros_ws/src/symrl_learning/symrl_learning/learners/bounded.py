@@ -26,8 +26,6 @@ loading it still executes no code:
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from symrl_learning.learners.basis import basis_matrix
@@ -40,8 +38,12 @@ class BoundsError(ValueError):
     """model.bounds cannot be fitted on these rows; the message says why."""
 
 
-def clip(g: np.ndarray, lo: float | None, hi: float | None) -> np.ndarray:
+def clip(g, lo: float | None, hi: float | None):
     return np.clip(g, -np.inf if lo is None else lo, np.inf if hi is None else hi)
+
+
+def strictly_inside(v: np.ndarray, lo: float | None, hi: float | None) -> np.ndarray:
+    return (v > (-np.inf if lo is None else lo)) & (v < (np.inf if hi is None else hi))
 
 
 def fit_coefficients(B: np.ndarray, y: np.ndarray, lo: float | None, hi: float | None,
@@ -49,11 +51,7 @@ def fit_coefficients(B: np.ndarray, y: np.ndarray, lo: float | None, hi: float |
     """(intercept, coef) of g = intercept + B @ coef minimising the (weighted) squared error of clip(g)."""
     from scipy.optimize import least_squares
 
-    inside = np.ones(len(y), dtype=bool)
-    if lo is not None:
-        inside &= y > lo
-    if hi is not None:
-        inside &= y < hi
+    inside = strictly_inside(y, lo, hi)
     if inside.sum() <= B.shape[1]:
         raise BoundsError(f"model.bounds: only {int(inside.sum())} rows lie strictly inside [{lo}, {hi}], fewer "
                          f"than the {B.shape[1] + 1} coefficients of the bounded model")
@@ -64,19 +62,13 @@ def fit_coefficients(B: np.ndarray, y: np.ndarray, lo: float | None, hi: float |
     scale = np.linalg.norm(A, axis=0)
     scale[scale == 0] = 1.0
     A = A / scale  # columns of unit norm, as solve() does: the libraries are badly conditioned
-    raw = np.column_stack([np.ones(len(B)), B]) / scale  # the same columns, unweighted: g itself
+    raw = weighted_design(B, y)[0] / scale  # the same columns, unweighted: g itself
 
     def residual(c):
         return root * clip(raw @ c, lo, hi) - ys
 
-    def jacobian(c):
-        g = raw @ c
-        free = np.ones(len(g), dtype=bool)
-        if lo is not None:
-            free &= g > lo
-        if hi is not None:
-            free &= g < hi
-        return A * free[:, None]
+    def jacobian(c):  # the clip passes g's gradient where it is inactive, none where it holds g at a limit
+        return A * strictly_inside(raw @ c, lo, hi)[:, None]
 
     start = np.concatenate([[intercept], coef]) * scale
     res = least_squares(residual, start, jac=jacobian, method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15,
@@ -96,25 +88,25 @@ def _linear(features, intercept: float, coef) -> object:
     return terms[0]
 
 
+def _hinge(a, b):
+    """max0(a - b) as a tree."""
+    return fold_constants(Call("max0", (Call("-", (a, b)),)))
+
+
 def expression(features, intercept: float, coef, lo: float | None, hi: float | None, variables) -> SymbolicExpression:
     """clip(intercept + coef . features, lo, hi) as a SymbolicExpression (see the module's docstring)."""
     g = _linear(features, intercept, coef)
-    if lo is not None and hi is not None:
-        parts = ((fold_constants(Call("max0", (Call("-", (g, Const(lo))),))), 1.0),
-                 (fold_constants(Call("max0", (Call("-", (g, Const(hi))),))), -1.0))
-        return SymbolicExpression(tuple(p[0] for p in parts), tuple(p[1] for p in parts), float(lo), variables)
-    if lo is not None:
-        return SymbolicExpression((fold_constants(Call("max0", (Call("-", (g, Const(lo))),))),), (1.0,), float(lo),
-                                  variables)
-    return SymbolicExpression((fold_constants(Call("max0", (Call("-", (Const(hi), g)),))),), (-1.0,), float(hi),
-                              variables)
+    if lo is None:  # a ceiling only
+        return SymbolicExpression((_hinge(Const(hi), g),), (-1.0,), float(hi), variables)
+    terms = [(_hinge(g, Const(lo)), 1.0)] + ([(_hinge(g, Const(hi)), -1.0)] if hi is not None else [])
+    return SymbolicExpression(tuple(t for t, _ in terms), tuple(c for _, c in terms), float(lo), variables)
 
 
 def refit(expr: SymbolicExpression, X, y, bounds: tuple, w=None) -> SymbolicExpression:
     """The features of a learner's expression, their coefficients refitted inside ``bounds`` = (lo, hi)."""
     lo, hi = bounds
     if not expr.features:
-        value = float(np.clip(expr.intercept, -math.inf if lo is None else lo, math.inf if hi is None else hi))
+        value = float(clip(expr.intercept, lo, hi))
         return SymbolicExpression((), (), value, expr.variables)
     B = basis_matrix(expr.features, np.asarray(X, dtype=float))
     intercept, coef = fit_coefficients(B, np.asarray(y, dtype=float), lo, hi, w)

@@ -353,20 +353,14 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None, lag_t
         shutil.rmtree(partial)  # a previous interrupted run: start over
     partial.mkdir(parents=True)
 
-    try:
-        loaded_data = load_data(bags, cfg, partial)
-    except bounded.BoundsError as err:  # (the lag screen fits inside the bounds too)
-        raise LearnError(f"{cfg.source}: {err}") from None
+    loaded_data = load_data(bags, cfg, partial)
     data, data_info, excluded, cfg = loaded_data.data, loaded_data.info, loaded_data.excluded, loaded_data.cfg
     lag_table = loaded_data.lag_table if loaded_data.lag_table is not None else lag_table
     train_rows, val_rows = data.split_rows(cfg.train_fraction, cfg.split_seed)
     train, val = data.subset(train_rows), data.subset(val_rows)
     log(f"{len(data)} NARX rows from {len(bags)} bag(s): {len(train)} train, {len(val)} validation")
 
-    try:
-        model, model_seconds = fit_process_model(cfg, train, val, executor)
-    except bounded.BoundsError as err:
-        raise LearnError(f"{cfg.source}: {err}") from None
+    model, model_seconds = fit_process_model(cfg, train, val, executor)
     # Free runs step through consecutive rows: those of the data before subsampling.
     multistep = multistep_errors(cfg, model, loaded_data.full, loaded_data.picked[val_rows])
     provenance = {"bags": data_info, "config": cfg.source, "preset": cfg.preset, "seed": cfg.seed,
