@@ -91,6 +91,12 @@ def vi_memory(summary) -> str:
     return f"VI worker RSS after iteration 1 {first:.0f} MB, after the last {last:.0f} MB, peak {peak:.0f} MB"
 
 
+def task_seconds(summary) -> tuple[list[float], list[float]]:
+    """Each model run's and each value-iteration run's own seconds, timed inside its worker."""
+    runs = summary["runs"]
+    return [t for ts in runs["model_run_s"].values() for t in ts], [f["seconds"] for f in runs["value_iteration_runs"]]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", required=True)
@@ -122,7 +128,8 @@ def main():
             rounds[name].append(r)
             print(f"round {k + 1} {name:11s}: {r['wall_s']:6.1f} s wall (learn {r['learn_s']:.1f} s); peak RSS learn "
                   f"{r['learn_peak_mb']:.0f} MB, worst worker process {r['worker_peak_mb'] or 0:.0f} MB; "
-                  f"{vi_memory(r['summary'])}", flush=True)
+                  f"{vi_memory(r['summary'])}; median task {statistics.median(task_seconds(r['summary'])[0]):.1f} s "
+                  f"(model run), {statistics.median(task_seconds(r['summary'])[1]):.1f} s (value iteration)", flush=True)
     wall = {name: statistics.median(r["wall_s"] for r in rs) for name, rs in rounds.items()}
     runs = {name: rs[0] for name, rs in rounds.items()}
     ref = runs["embedded 1"]["out"]
@@ -133,6 +140,14 @@ def main():
     for n in (1, 2):
         e, d = wall[f"embedded {n}"], wall[f"dask {n}"]
         print(f"Dask overhead at {n} worker(s): {100 * (d / e - 1):+.1f} % (target <= 5 %)")
+    # This machine's speed drifts by up to 2x over minutes (measured 2026-12-17: the same value-iteration run
+    # 13 s and 25 s in one learn): the tasks' own times, pooled over all rounds, show whether a slower wall
+    # time is the engine's cost inside the tasks or a slow spell.
+    for n in (1, 2):
+        for k, what in ((0, "model runs"), (1, "value-iteration runs")):
+            e, d = (statistics.median(t for r in rounds[f"{eng} {n}"] for t in task_seconds(r["summary"])[k])
+                    for eng in ("embedded", "dask"))
+            print(f"median {what} at {n} worker(s): embedded {e:.1f} s, Dask {d:.1f} s ({100 * (d / e - 1):+.1f} %)")
     for eng in ("embedded", "dask"):
         sp = wall[f"{eng} 1"] / wall[f"{eng} 2"]
         print(f"{eng}: 2 workers {sp:.2f}x faster than 1 (target >= 1.8x)")

@@ -27,8 +27,9 @@ def model():
         y = X[:, 2 * j] + 0.1 * X[:, 4] * X[:, 2 * j + 1] ** 2 - 0.05 * (X[:, 0] ** 3)
         fits[out] = SNGPRegressor(population_size=60, n_generations=300, epoch_length=150, n_head=10,
                                   function_set=HOPPER_SET, random_state=j, variable_names=names).fit(X, y)
-    metrics = {o: {"val_rmse": 1e-3 * (i + 1), "train_rmse": fits[o].train_rmse_, "run_rmses": [1e-3, 2e-3]}
-               for i, o in enumerate(LAYOUT.outputs)}
+    metrics = {o: {"val_rmse": 1e-3 * (i + 1), "train_rmse": fits[o].train_rmse_, "run_rmses": [1e-3, 2e-3],
+                   "condition": fits[o].condition_} for i, o in enumerate(LAYOUT.outputs)}
+    metrics["y2"]["condition"] = None  # linearly dependent regressors
     models = {o: fit.model_ for o, fit in fits.items()}
     return SymbolicModel(LAYOUT, models, metrics, {"bag": "demo.mcap", "seed": 7}), X
 
@@ -58,6 +59,8 @@ def test_round_trip_predicts_bit_for_bit(model, tmp_path):
     assert np.array_equal(back.predict(X_far), m.predict(X_far))
     assert np.array_equal(back.models["y2"].predict(X), m.models["y2"].predict(X))
     assert back.metrics["y1"]["val_rmse"] == 1e-3 and back.metrics["y2"]["run_rmses"] == [1e-3, 2e-3]
+    assert back.metrics["y1"]["condition"] == m.metrics["y1"]["condition"] >= 1.0
+    assert back.metrics["y2"]["condition"] is None
     assert back.provenance == {"bag": "demo.mcap", "seed": 7}
     data = json.loads(path.read_text())
     assert data["format"] == "symrl.model/1"
@@ -139,6 +142,8 @@ BAD_DICTS = [
     ("models.y2.val_rmse", _delete(["models", "y2", "val_rmse"])),
     ("models.y2.val_rmse", _set(["models", "y2", "val_rmse"], -1.0)),
     ("models.y2.run_rmses", _set(["models", "y2", "run_rmses"], [1.0, "x"])),
+    ("models.y1.condition", _set(["models", "y1", "condition"], 0.5)),
+    ("models.y1.condition", _set(["models", "y1", "condition"], "large")),
     ("provenance", _set(["provenance"], "yesterday")),
 ]
 

@@ -7,7 +7,7 @@ per output, validation figures and free-form provenance::
      "layout": {"outputs": ["alpha"], "ny": 2, "nu": 2,
                 "regressors": ["alpha[k]", "alpha[k-1]", "u[k-1]"], "input": "u[k]"},
      "models": {"alpha": {<SymbolicExpression.to_dict()>, "val_rmse": 0.0044,
-                          "train_rmse": ..., "run_rmses": [...],
+                          "train_rmse": ..., "run_rmses": [...], "condition": 2828.4,
                           "readable": "1.882*alpha[k] - 0.8816*alpha[k-1] + ..."}},
      "provenance": {...}}
 
@@ -15,7 +15,9 @@ Model input columns: the regressors in ``layout.regressors`` order, then the
 input u[k]. Regressor order: for each output in ``outputs`` order its ny lags
 (y[k], y[k-1], ...), then u[k-1] .. u[k-nu+1]. In expression text, x<i> is
 input column i; each model's ``variables`` lists the column names and must
-equal regressors + [input].
+equal regressors + [input]. ``condition`` is the condition number of the
+model's centred, unit-spread regressors on the training rows
+(``SymbolicExpression.condition``; null: linearly dependent there).
 
 Loading never evaluates code: expressions go through the whitelisting parser
 of sngp.expression, JSON NaN/Infinity and duplicate keys are refused
@@ -55,6 +57,9 @@ def model_to_dict(model: SymbolicModel) -> dict:
                 d[key] = _json_float_list([m[key]], f"{name}.{key}")[0]
         if m.get("run_rmses") is not None:
             d["run_rmses"] = _json_float_list(m["run_rmses"], f"{name}.run_rmses")
+        if "condition" in m:
+            d["condition"] = None if m["condition"] is None else _json_float_list([m["condition"]],
+                                                                                  f"{name}.condition")[0]
         if m.get("readable"):  # for people (report/expressions.py); never read back: loading uses the fields above
             d["readable"] = str(m["readable"])
         models[name] = d
@@ -124,6 +129,11 @@ def _metrics(d, path, where) -> dict:
                 not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x) for x in v):
             raise ArtifactError(path, f"{where}.run_rmses", "must be a list of finite numbers")
         out["run_rmses"] = [float(x) for x in v]
+    if "condition" in d:
+        v = d["condition"]
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 1):
+            raise ArtifactError(path, f"{where}.condition", f"must be a number >= 1, or null, got {v!r}")
+        out["condition"] = None if v is None else float(v)
     return out
 
 

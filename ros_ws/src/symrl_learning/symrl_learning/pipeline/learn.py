@@ -207,10 +207,11 @@ def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor
             log(f"model {name}: the best run refitted inside model.bounds {list(cfg.model_bounds[name])}: "
                 f"val RMSE {unbounded:.3e} -> {val_rmse:.3e}")
         models[name] = expr
-        metrics[name] = {"val_rmse": val_rmse, "train_rmse": train_rmse,
-                         "run_rmses": list(runs.run_rmses), "readable": readable(expr, val.X, val.Y[:, i])}
+        metrics[name] = {"val_rmse": val_rmse, "train_rmse": train_rmse, "run_rmses": list(runs.run_rmses),
+                         "condition": expr.condition(train.X, w_train), "readable": readable(expr, val.X, val.Y[:, i])}
         seconds[name] = [float(t) for t in runs.seconds]
-        log(f"model {name}: best val RMSE {val_rmse:.3e}, median of the runs {runs.median_val_rmse:.3e}: "
+        log(f"model {name}: best val RMSE {val_rmse:.3e}, median of the runs {runs.median_val_rmse:.3e}, "
+            f"condition {_condition(metrics[name]['condition'])}: "
             f"{name}[k+1] = {_clip(metrics[name]['readable'])}")
     return SymbolicModel(layout, models, metrics), seconds
 
@@ -228,11 +229,16 @@ def _fit_library_model(cfg: LearnConfig, train: NarxData, val: NarxData, weights
             bounds=cfg.model_bounds.get(name))
         models[name] = expr
         metrics[name] = {"val_rmse": val_rmse, "train_rmse": train_rmse, "run_rmses": [val_rmse],
-                         "readable": readable(expr, val.X, val.Y[:, i])}
+                         "condition": expr.condition(train.X, w_train), "readable": readable(expr, val.X, val.Y[:, i])}
         seconds[name] = [secs]
         log(f"model {name} ({s.method}, degree {s.degree}, {len(expr.features)} terms): val RMSE {val_rmse:.3e} "
-            f"in {secs:.2f} s: {name}[k+1] = {_clip(metrics[name]['readable'])}")
+            f"in {secs:.2f} s, condition {_condition(metrics[name]['condition'])}: "
+            f"{name}[k+1] = {_clip(metrics[name]['readable'])}")
     return SymbolicModel(layout, models, metrics), seconds
+
+
+def _condition(c: float | None) -> str:
+    return "inf (dependent regressors)" if c is None else f"{c:.3g}"
 
 
 def _clip(text: str, n: int = 300) -> str:

@@ -78,6 +78,27 @@ class SymbolicExpression:
         memo: dict = {}
         return [evaluate(f, X, memo) for f in self.features]
 
+    def condition(self, X: np.ndarray, sample_weight=None) -> float | None:
+        """Condition number of the model's regressors on the rows of X, each centred and scaled to unit
+        spread; None when they are linearly dependent there.
+
+        Centred, because an offset that the intercept absorbs cancels exactly everywhere. What it measures
+        is cancellation: at 1e4, some coefficients are 1e4 times what their net contribution needs, and an
+        error in one regressor (the closed loop leaving the data) comes out amplified up to that much.
+        """
+        n = np.asarray(X).shape[0]
+        w = np.full(n, 1.0 / n) if sample_weight is None else np.asarray(sample_weight, float) / np.sum(sample_weight)
+        cols = []
+        for c in self.feature_matrix(np.asarray(X, dtype=float)):
+            c = np.sqrt(w) * (c - w @ c)
+            norm = float(np.linalg.norm(c))
+            if norm > 0:  # a column constant on the data is the intercept's: no cancellation to measure
+                cols.append(c / norm)
+        if len(cols) < 2:
+            return 1.0
+        s = np.linalg.svd(np.column_stack(cols), compute_uv=False)
+        return float(s[0] / s[-1]) if s[-1] > s[0] * np.finfo(float).eps else None
+
     def __getstate__(self):
         # The compiled program (and its work arrays) is rebuilt on first use, not pickled.
         return {k: v for k, v in self.__dict__.items() if k not in ("program", "_coef_array")}

@@ -77,7 +77,7 @@ class SNGPRegressor(RegressorMixin, BaseEstimator):
 
     Fitted attributes: ``model_`` (the expression as data), ``expression_``,
     ``features_``, ``coef_``, ``intercept_``, ``complexity_``, ``variables_``,
-    ``train_rmse_``, ``seed_``, ``n_generations_done_``, ``n_epochs_done_``,
+    ``train_rmse_``, ``condition_`` (``SymbolicExpression.condition`` on the training rows), ``seed_``, ``n_generations_done_``, ``n_epochs_done_``,
     ``n_features_in_`` (and ``feature_names_in_``).
     """
 
@@ -205,6 +205,7 @@ class SNGPRegressor(RegressorMixin, BaseEstimator):
         self._set_fitted(model)
         resid = model.predict(X) - y
         self.train_rmse_ = float(math.sqrt(float(w @ (resid * resid))))
+        self.condition_ = model.condition(X, w)
         self.n_generations_done_ = state.generations_done
         self.n_epochs_done_ = state.epochs_done
 
