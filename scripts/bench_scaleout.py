@@ -62,20 +62,30 @@ def sample_tree(proc, period_s=0.2) -> dict[int, float]:
     return peaks
 
 
+def cpu_ticks() -> tuple[int, int]:
+    """(all, stolen) CPU ticks of this machine since boot (/proc/stat): steal is time the hypervisor gave
+    this virtual machine's CPUs to someone else, the slow spells that no process here shows."""
+    with open("/proc/stat") as f:
+        ticks = [int(v) for v in f.readline().split()[1:]]
+    return sum(ticks[:8]), ticks[7]
+
+
 def run_learn(bags, cfg, preset, out, engine) -> dict:
     cmd = [executable("symrl_learning", "learn"), *map(str, bags), "--config", str(cfg), "--preset", preset,
            "--out", str(out), *engine]
-    t0 = time.monotonic()
+    t0, ticks0 = time.monotonic(), cpu_ticks()
     with open(f"{out}.log", "w") as log:
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
         peaks = sample_tree(proc)
     wall = time.monotonic() - t0
+    total, stolen = (b - a for a, b in zip(ticks0, cpu_ticks()))
     if proc.returncode != 0:
         sys.exit(f"bench_scaleout: {' '.join(cmd)} failed; see {out}.log")
     summary = json.loads((Path(out) / "report" / "summary.json").read_text())
     learn_pid = proc.pid
     workers = {pid: mb for pid, mb in peaks.items() if pid != learn_pid}
-    return {"wall_s": wall, "learn_s": summary["wall_time_s"], "peaks": peaks, "learn_peak_mb": peaks.get(learn_pid),
+    return {"wall_s": wall, "steal": stolen / max(total, 1),
+            "learn_s": summary["wall_time_s"], "peaks": peaks, "learn_peak_mb": peaks.get(learn_pid),
             "worker_peak_mb": max(workers.values()) if workers else None, "summary": summary, "out": str(out)}
 
 
@@ -126,10 +136,11 @@ def main():
         for name, engine in engines[k % len(engines):] + engines[:k % len(engines)]:
             r = run_learn(bags[:1], cfg, args.preset, out / f"{name.replace(' ', '_')}_r{k}", engine)
             rounds[name].append(r)
+            t_model, t_vi = (statistics.median(ts) for ts in task_seconds(r["summary"]))
             print(f"round {k + 1} {name:11s}: {r['wall_s']:6.1f} s wall (learn {r['learn_s']:.1f} s); peak RSS learn "
                   f"{r['learn_peak_mb']:.0f} MB, worst worker process {r['worker_peak_mb'] or 0:.0f} MB; "
-                  f"{vi_memory(r['summary'])}; median task {statistics.median(task_seconds(r['summary'])[0]):.1f} s "
-                  f"(model run), {statistics.median(task_seconds(r['summary'])[1]):.1f} s (value iteration)", flush=True)
+                  f"{vi_memory(r['summary'])}; median task {t_model:.1f} s (model run), {t_vi:.1f} s "
+                  f"(value iteration); CPU time stolen by the host {100 * r['steal']:.0f} %", flush=True)
     wall = {name: statistics.median(r["wall_s"] for r in rs) for name, rs in rounds.items()}
     runs = {name: rs[0] for name, rs in rounds.items()}
     ref = runs["embedded 1"]["out"]

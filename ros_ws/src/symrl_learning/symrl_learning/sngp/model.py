@@ -27,6 +27,7 @@ from functools import cached_property
 import numpy as np
 
 from .expression import ExpressionError, Node, evaluate, parse, size, to_sympy, to_text
+from .features import normalized_weights
 from .program import Program
 
 
@@ -82,12 +83,12 @@ class SymbolicExpression:
         """Condition number of the model's regressors on the rows of X, each centred and scaled to unit
         spread; None when they are linearly dependent there.
 
-        Centred, because an offset that the intercept absorbs cancels exactly everywhere. What it measures
-        is cancellation: at 1e4, some coefficients are 1e4 times what their net contribution needs, and an
-        error in one regressor (the closed loop leaving the data) comes out amplified up to that much.
+        Centred, because an offset that the intercept absorbs cancels exactly everywhere. It bounds how
+        far coefficients can cancel: a model can amplify an error in one regressor (the closed loop leaving
+        the data) up to about this much. It does not prove cancellation: the lags of a fast-sampled output
+        are nearly collinear by nature (the arm's demo model has 2828 with coefficients 1.88 and -0.88).
         """
-        n = np.asarray(X).shape[0]
-        w = np.full(n, 1.0 / n) if sample_weight is None else np.asarray(sample_weight, float) / np.sum(sample_weight)
+        w = normalized_weights(np.asarray(X).shape[0], sample_weight)
         cols = []
         for c in self.feature_matrix(np.asarray(X, dtype=float)):
             c = np.sqrt(w) * (c - w @ c)

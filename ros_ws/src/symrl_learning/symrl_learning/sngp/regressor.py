@@ -77,8 +77,8 @@ class SNGPRegressor(RegressorMixin, BaseEstimator):
 
     Fitted attributes: ``model_`` (the expression as data), ``expression_``,
     ``features_``, ``coef_``, ``intercept_``, ``complexity_``, ``variables_``,
-    ``train_rmse_``, ``condition_`` (``SymbolicExpression.condition`` on the training rows), ``seed_``, ``n_generations_done_``, ``n_epochs_done_``,
-    ``n_features_in_`` (and ``feature_names_in_``).
+    ``train_rmse_``, ``condition_`` (``SymbolicExpression.condition`` on the training rows), ``seed_``,
+    ``n_generations_done_``, ``n_epochs_done_``, ``n_features_in_`` (and ``feature_names_in_``).
     """
 
     def __init__(self, population_size=500, n_generations=30000, epoch_length=1000, n_climbs=2,
