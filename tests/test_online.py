@@ -1,4 +1,4 @@
-"""Learning while controlling: the online learner beside a real plant_sim and policy node (lockstep).
+"""Learning while controlling: the online learner beside a real plant_sim and policy node.
 
 The arm runs with 20 % more mass than the one its first policy was learnt on
 (a tiny-preset policy: it controls, badly). The online node records the loop in
@@ -10,6 +10,8 @@ the one the policy node runs; a candidate with a non-finite V offered to the
 running policy node is refused and the swapped policy keeps controlling; the
 acceptance rule refuses what it should; a killed online learner leaves the
 policy node controlling.
+
+The swap test runs the loop in real time (20 Hz, as on a rig), the kill test in lockstep.
 """
 
 import json
@@ -42,9 +44,9 @@ def first_policy(tmp_path_factory, simulated_bag):
     return tmp, bag, tmp / "learn" / "policy.json"
 
 
-def start_loop(group, policy):
+def start_loop(group, policy, mode="lockstep"):
     group.start("plant_sim", [executable("symrl_plants", "plant_sim"),
-                              *ros_args(plant="arm", mode="lockstep", physics=[HEAVIER], wait_for_subscribers=2,
+                              *ros_args(plant="arm", mode=mode, physics=[HEAVIER], wait_for_subscribers=2,
                                         lockstep_timeout=2.0)])
     group.start("policy", [executable("symrl_learning", "policy"), *ros_args(policy=str(policy), plant="arm")])
 
@@ -95,7 +97,9 @@ def test_relearns_beside_the_live_loop_and_swaps_what_it_accepts(rclpy_context, 
     out = tmp_path / "online"
     with NodeGroup(tmp_path / "logs") as group:
         online = group.start("online", online_cmd(out, policy, bag, max_batches=1), expect_exit=True)
-        start_loop(group, policy)
+        # Realtime (20 Hz): a lockstep loop runs as fast as it can and took the CPU from the relearn
+        # (158 s for this test under load; 53-79 s in realtime).
+        start_loop(group, policy, mode="realtime")
         assert group.wait(online, timeout_s=400) == 0, group.tail(online)
         # A deliberately bad candidate is refused and the swapped one keeps controlling.
         swapped = Path(json.loads((out / "online.jsonl").read_text().splitlines()[-1])["candidate"])
@@ -160,7 +164,15 @@ def test_the_acceptance_rule():
         assert not accept(bad)[0]
 
 
-def test_bad_parameters_are_refused_by_name(ros_domain, first_policy, tmp_path):
+def test_bad_parameters_are_refused_by_name(rclpy_context, first_policy, tmp_path):
+    """Each refusal names what is wrong and creates nothing; the executable exits 2 with it.
+
+    One case runs the executable (its exit status); the others construct the node in-process,
+    the same check without a process start each (7 s apiece here)."""
+    from rclpy.parameter import Parameter
+
+    from symrl_learning.nodes.online import OnlineLearner
+
     _, bag, policy = first_policy
     cases = [({"config": None}, "parameter config is required"),
              ({"data_rule": "newest"}, "data_rule must be one of"),
@@ -168,12 +180,16 @@ def test_bad_parameters_are_refused_by_name(ros_domain, first_policy, tmp_path):
              ({"starts": ["[0.5, oops]"]}, "parameter starts"),
              ({"judge_physics": ["mass=2"]}, "mass")]
     for i, (change, why) in enumerate(cases):
-        argv = online_cmd(tmp_path / f"o{i}", policy, bag)
         args = dict(config=str(CONFIG / "learn_arm.yaml"), preset="small", policy=str(policy), base_bags=[str(bag)],
                     out=str(tmp_path / f"o{i}"), batch_samples=300)
         args.update(change)
         args = {k: v for k, v in args.items() if v is not None}  # None: left out
-        argv = [argv[0], *ros_args(**args)]
-        res = subprocess.run(argv, capture_output=True, text=True, timeout=60)
-        assert res.returncode == 2 and why in res.stderr, (change, res.stderr[-500:])
+        if i == 0:
+            res = subprocess.run([executable("symrl_learning", "online"), *ros_args(**args)],
+                                 capture_output=True, text=True, timeout=60)
+            assert res.returncode == 2 and why in res.stderr, (change, res.stderr[-500:])
+        else:
+            overrides = [Parameter(k, value=v) for k, v in args.items()]
+            with pytest.raises(ValueError, match=why):
+                OnlineLearner(context=rclpy_context, parameter_overrides=overrides)
         assert not (tmp_path / f"o{i}").exists()  # nothing created before the parameters are checked

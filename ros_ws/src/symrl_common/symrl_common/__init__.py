@@ -2,6 +2,7 @@
 
 - ``qos``: the QoS profiles of the control path (measurement, command);
 - ``control_path``: serving a node's control-path subscription without rclpy's executor;
+- ``services``: a service call made again when its answer is lost;
 - ``node_main``: the one ``main()`` of a node (init, spin, clean exit, exit codes);
 - ``processes``: starting installed nodes as processes and stopping them all (no ROS import).
 """

@@ -11,8 +11,8 @@ Parameters:
   initial_state    state vector at start (empty: the plant's default)
   lockstep_timeout seconds to wait for the Command answering step k before
                    integrating with the last input (and warning)
-  wait_for_subscribers  lockstep: measurement subscribers to wait for before
-                   step 0, so that a recorder misses nothing
+  wait_for_subscribers  measurement subscribers to wait for before step 0
+                   (both modes), so that a recorder misses nothing
   publish_clock    publish /clock (sim time), for nodes on use_sim_time
   physics          physical parameters changed from the paper's, "key=value"
                    entries, e.g. "[m=0.066]" for an arm with 20 % more mass;
@@ -43,7 +43,7 @@ from symrl_plants.dynamics import Plant
 from symrl_plants.specs import make_plant, parse_physics
 
 MODES = ("realtime", "lockstep")
-START_GRACE_S = 0.5  # lockstep: after the subscribers have matched, before step 0 (see on_lockstep_start_check)
+START_GRACE_S = 0.5  # after the subscribers have matched, before step 0 (see on_start_check)
 
 
 def time_msg(seconds: float) -> Time:
@@ -92,14 +92,14 @@ class PlantSim(Node):
         self.refused = 0
         self._begin_episode(self.initial_state)
 
+        self.started = False  # step 0 goes out once the subscribers are there (on_start_check)
+        self.matched_since = None
+        self.start_timer = self.create_timer(0.01, self.on_start_check)
         if self.mode == "realtime":
             self.timer = self.create_timer(self.plant.ts, self.on_tick)
         else:
-            self.started = False
             self.timeout_timer = self.create_timer(self.lockstep_timeout, self.on_lockstep_timeout)
             self.timeout_timer.cancel()
-            self.matched_since = None
-            self.start_timer = self.create_timer(0.01, self.on_lockstep_start_check)
         changed = {k: v for k, v in overrides.items() if k != "substeps"}
         self.get_logger().info(
             f"{self.plant.name} in {self.mode} mode, Ts {self.plant.ts} s, "
@@ -154,13 +154,15 @@ class PlantSim(Node):
 
     def on_tick(self) -> None:
         with self.lock:
+            if not self.started:
+                return
             if self.pending_first:
                 self.pending_first = False
             else:
                 self._advance()
             self._publish()
 
-    def on_lockstep_start_check(self) -> None:
+    def on_start_check(self) -> None:
         # Matched on our side is not yet matched on the subscriber's: a volatile reader that
         # completes its side after the first samples went out never gets them (a recorder's bag
         # began at step 5 under load, 1 in about 4 test runs). Step 0 waits START_GRACE_S more.
@@ -175,8 +177,10 @@ class PlantSim(Node):
         with self.lock:
             self.start_timer.cancel()
             self.started = True
-            self._publish()
-            self.timeout_timer.reset()
+            if self.mode == "lockstep":
+                self._publish()
+                self.timeout_timer.reset()
+            # realtime: the next tick publishes step 0
 
     def on_lockstep_timeout(self) -> None:
         with self.lock:
@@ -206,7 +210,7 @@ class PlantSim(Node):
                 self.timeout_timer.cancel()
                 self._publish()
                 self.timeout_timer.reset()
-            elif self.mode == "realtime":
+            elif self.mode == "realtime" and self.started:
                 self.pending_first = False
                 self._publish()
         response.success = True

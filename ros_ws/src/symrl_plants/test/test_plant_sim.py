@@ -117,33 +117,51 @@ def stamp_s(msg):
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
+def window_timing(msgs):
+    """The intervals between consecutive stamps: (p50, p99, max), in seconds."""
+    dt = np.diff([stamp_s(m) for m in msgs])
+    p50, p99 = np.percentile(dt, [50, 99])
+    return p50, p99, dt.max()
+
+
+# A window meets the timer's contract when its median interval is Ts and its tail stays within
+# 30 ms of it. This shared machine stalls every process now and then (CI saw 366 ms with the host
+# busy), so a window that misses is followed by a fresh one, up to WINDOWS in all; a timer at the
+# wrong period, or one that drifts, misses in every window.
+WINDOWS = 3
+
+
 @pytest.mark.parametrize("plant_name,duration_s", [("arm", 4.0), ("hopper", 3.0)])
 def test_realtime_publishes_at_ts(rclpy_context, spin_until, installed_exe, plant_name, duration_s):
     """The real executable, as a process; the period is read off the stamps."""
     ts = make_plant(plant_name).ts
+    n = int(duration_s / ts)
     proc = subprocess.Popen(
         [installed_exe("symrl_plants", "plant_sim"), "--ros-args", "-p", f"plant:={plant_name}"],
         env=os.environ.copy(),
     )
+    windows = []
     try:
         listener = Controller(rclpy_context, [])
         executor = SingleThreadedExecutor(context=rclpy_context)
         executor.add_node(listener)
-        n = int(duration_s / ts)
-        assert spin_until(executor, lambda: len(listener.received) >= n, duration_s + 15.0)
+        for w in range(1, WINDOWS + 1):
+            assert spin_until(executor, lambda: len(listener.received) >= w * n, duration_s + 15.0)
+            window = listener.received[(w - 1) * n: w * n]
+            assert np.all(np.diff([m.step for m in window]) >= 1)
+            windows.append(window_timing(window))
+            p50, p99, worst = windows[-1]
+            print(f"\n{plant_name} realtime Ts {ts}, window {w}: interval p50 {p50 * 1e3:.3f} ms "
+                  f"p99 {p99 * 1e3:.3f} ms max {worst * 1e3:.3f} ms over {n - 1} intervals")
+            if p50 == pytest.approx(ts, rel=0.05) and p99 < ts + 0.030:
+                break
     finally:
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=10) == 0
-    steps = np.array([m.step for m in listener.received])
-    dt = np.diff([stamp_s(m) for m in listener.received])
-    assert np.all(np.diff(steps) >= 1)
-    p50, p99 = np.percentile(dt, [50, 99])
-    print(f"\n{plant_name} realtime Ts {ts}: interval p50 {p50 * 1e3:.3f} ms p99 {p99 * 1e3:.3f} ms "
-          f"max {dt.max() * 1e3:.3f} ms over {len(dt)} intervals")
-    # A timer at Ts: the median on the dot, the tail bounded by this shared machine.
-    assert p50 == pytest.approx(ts, rel=0.05)
-    assert p99 < ts + 0.030
     executor.shutdown()
+    p50, p99, _ = windows[-1]
+    assert p50 == pytest.approx(ts, rel=0.05), f"median interval off Ts in all {len(windows)} windows: {windows}"
+    assert p99 < ts + 0.030, f"tail over Ts + 30 ms in all {len(windows)} windows: {windows}"
 
 
 def test_physics_overrides_change_the_plant_and_bad_ones_are_refused(rclpy_context, spin_until, installed_exe):

@@ -32,6 +32,7 @@ from rclpy.node import Node
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
 
+from symrl_common import services
 from symrl_common.processes import NodeGroup, executable, ros_args
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_ALL_QOS
 from symrl_learning.core.rollout import Rollout
@@ -90,11 +91,17 @@ class Evaluator(Node):
         """y (n+1, n_out) and u_applied (n,) of the episode after a reset to x0."""
         self.episode.clear()
         self.mode = "reset"
-        future = self.reset_client.call_async(Reset.Request(state=[float(v) for v in x0]))
-        y, u = self._record(n_steps, timeout_s, check)
-        if not future.result().success:
-            raise RuntimeError(f"reset refused: {future.result().message}")
-        return y, u
+        outcome = {}
+        services.PatientCall(self, self.reset_client, Reset.Request(state=[float(v) for v in x0]),
+                    lambda res: outcome.update(res=res), lambda why: outcome.update(why=why))
+        self.spin_until(lambda: outcome, services.TRIES * services.ANSWER_S + 5.0, "reset: no outcome", check)
+        if "why" in outcome:
+            self.mode = None
+            raise TimeoutError(f"reset to {list(x0)}: {outcome['why']}")
+        if not outcome["res"].success:
+            self.mode = None
+            raise RuntimeError(f"reset to {list(x0)} refused: {outcome['res'].message}")
+        return self._record(n_steps, timeout_s, check)
 
     def run_free(self, n_steps: int, timeout_s: float, start_policy, check=lambda: None):
         """The same, from wherever the plant is when the (re)started policy node first answers."""

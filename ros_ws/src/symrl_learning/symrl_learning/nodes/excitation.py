@@ -31,6 +31,7 @@ from symrl_msgs.srv import Reset
 
 from symrl_common.node_main import StopFlag
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
+from symrl_common.services import PatientCall
 from symrl_learning.io.excitation_protocol import ExcitationProtocolError, load_protocol
 
 
@@ -83,14 +84,12 @@ class Excitation(Node):
         if not self.reset_client.wait_for_service(timeout_sec=self.timeout):
             self.fail(f"no reset service at {self.reset_client.srv_name} within {self.timeout} s")
             return
-        future = self.reset_client.call_async(Reset.Request(state=state))
-        future.add_done_callback(self.on_reset_done)
+        self.reset_call = PatientCall(self, self.reset_client, Reset.Request(state=state), self.on_reset_answer,
+                    lambda why: self.fail(f"no reset for episode {self.episode_index}: {why}"))
 
-    def on_reset_done(self, future) -> None:
-        res = future.result()
-        if res is None or not res.success:
-            why = res.message if res is not None else "no answer"
-            self.fail(f"plant refused reset for episode {self.episode_index}: {why}")
+    def on_reset_answer(self, res) -> None:
+        if not res.success:
+            self.fail(f"plant refused reset for episode {self.episode_index}: {res.message}")
 
     def on_measurement(self, msg: Measurement) -> None:
         if self.exit_code is not None:
@@ -104,6 +103,7 @@ class Excitation(Node):
             # The reset publishes step 0; any other step is the old episode.
             if msg.step != 0:
                 return
+            self.reset_call.cancel()  # it reached the plant: a late second call would cut this episode
             self.phase = "running"
         elif self.phase == "await_first":
             self.phase = "running"
