@@ -112,7 +112,7 @@ def main():
     ap.add_argument("--out", required=True)
     ap.add_argument("--bag", action="append", default=[], help="arm bags (three; default: record them)")
     ap.add_argument("--preset", default="demo")
-    ap.add_argument("--skip-paper", action="store_true", help="leave out step 4 (about 3 minutes)")
+    ap.add_argument("--skip-paper", action="store_true", help="leave out step 4 (about 6 minutes)")
     ap.add_argument("--skip-growth", action="store_true", help="leave out step 3 (about 4 minutes)")
     ap.add_argument("--repeat", type=int, default=2, help="rounds of the four runs of step 1 (medians)")
     args = ap.parse_args()
@@ -179,14 +179,19 @@ def main():
         probe_cfg = Path(tempfile.mkdtemp()) / "learn_arm_probe.yaml"
         probe_cfg.write_text(yaml.safe_dump(doc))
         paper = run_learn(bags[:1], probe_cfg, "probe", out / "paper_tasks", ["--jobs", "2"])
+        # The same tasks on Dask's workers: a worker process there holds Dask too (the memory target is per worker).
+        paper_dask = run_learn(bags[:1], probe_cfg, "probe", out / "paper_tasks_dask", ["--scheduler", "local:2"])
+        for name, r in (("embedded", paper), ("Dask", paper_dask)):
+            print(f"paper-size tasks, {name} workers: worst worker process {r['worker_peak_mb']:.0f} MB (sampled); "
+                  f"{vi_memory(r['summary'])} (target peak <= 300 MB)")
         s = paper["summary"]["runs"]
         t_model = max(t for ts in s["model_run_s"].values() for t in ts)
         t_vi = max(f["seconds"] for f in s["value_iteration_runs"])
         serial = runs["embedded 1"]["summary"]["runs"]
         rest = runs["embedded 1"]["learn_s"] - sum(sum(ts) for ts in serial["model_run_s"].values()) \
             - sum(f["seconds"] for f in serial["value_iteration_runs"])
-        print(f"paper-size tasks (measured, 2 of each on 2 workers): model run <= {t_model:.1f} s, value-iteration "
-              f"run (200 iterations, scored) <= {t_vi:.1f} s; {vi_memory(paper['summary'])} (target peak <= 300 MB)")
+        print(f"paper-size tasks (measured, 2 of each on 2 embedded workers): model run <= {t_model:.1f} s, "
+              f"value-iteration run (200 iterations, scored) <= {t_vi:.1f} s")
         projected = t_model + t_vi + rest
         print(f"PROJECTION (by calculation, not measured): the arm paper pipeline on 30 workers = one wave of 30 "
               f"model runs ({t_model:.0f} s) + one wave of 30 value-iteration runs ({t_vi:.0f} s) + the serial "

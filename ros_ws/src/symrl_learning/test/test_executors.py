@@ -244,3 +244,42 @@ def test_ctrl_c_cancels_the_runs_on_the_cluster(arm_bag, cluster, config, tmp_pa
         while client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) and time.monotonic() < deadline:
             time.sleep(0.2)
         assert client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) == 0
+
+
+WORKER_TASKS = """
+import sys
+import numpy as np
+from symrl_learning.core.model import SymbolicModel
+from symrl_learning.io.learn_config import load_config
+from symrl_learning.pipeline.value_search import _vi_run
+from symrl_learning.sngp.model import SymbolicExpression
+from symrl_learning.sngp.runs import _one_run
+from symrl_learning.sngp.search import Search
+from symrl_learning.sngp.expression import Var
+
+cfg = load_config(sys.argv[1], "tiny")
+cols = cfg.layout.columns
+rng = np.random.default_rng(0)
+X = rng.uniform(-1, 1, (200, len(cols)))
+y = X[:, 0] * X[:, 1] + X[:, -1]
+w = np.full(len(y), 1 / len(y))
+run = _one_run((0, 5), Search(population_size=100, n_generations=40, epoch_length=20), cols, X, y, X, y, w, None,
+               False, False)
+assert np.isfinite(run[2])
+lin = {"alpha[k]": 1.9, "alpha[k-1]": -0.9, "u[k]": 0.02}
+model = SymbolicModel(cfg.layout, {"alpha": SymbolicExpression(tuple(Var(cols.index(c)) for c in lin),
+                                                                tuple(lin.values()), 0.0, cols)})
+xi = rng.uniform(-1, 1, (100, cfg.layout.n_regressors))
+r, out, figures = _vi_run((0, 7), model, cfg, xi)
+assert len(out) == cfg.value.n_iterations + 1
+print("sklearn" in sys.modules, "pandas" in sys.modules)
+"""
+
+
+def test_the_workers_tasks_do_not_import_scikit_learn():
+    """A model run and a value-iteration run, as a worker computes them, load neither scikit-learn
+    nor pandas (86 MB of a worker's memory here: sngp/search.py)."""
+    res = subprocess.run([sys.executable, "-c", WORKER_TASKS, str(CONFIG / "learn_arm.yaml")],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert res.stdout.split() == ["False", "False"], res.stdout

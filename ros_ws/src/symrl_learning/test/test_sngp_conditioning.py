@@ -7,7 +7,7 @@ from symrl_learning.sngp import ARM_SET, SNGPRegressor
 from symrl_learning.sngp.expression import Var
 from symrl_learning.sngp.features import normalized_weights
 from symrl_learning.sngp.model import SymbolicExpression
-from symrl_learning.sngp.regressor import _least_squares
+from symrl_learning.sngp.search import _least_squares
 
 
 def nearly_collinear(n=400, seed=0):

@@ -26,6 +26,8 @@ artifacts do not depend on the executor or on how many workers it has.
 from __future__ import annotations
 
 import os
+import sys
+import time
 from concurrent.futures import CancelledError, as_completed
 from typing import Callable, Iterable, Iterator
 
@@ -192,7 +194,7 @@ class DaskExecutor(InlineExecutor):
             # Once per worker, not once per job: the training data, the model. As one object: a
             # dict given to scatter would become one Dask key per entry, named by the entry
             # ('n_climbs', ...), which the next map's scatter would then overwrite.
-            (shared_ref,) = self.client.scatter([shared or {}], broadcast=True, hash=False)
+            shared_ref = self._scatter(shared or {})
             futures = [self.client.submit(_call, fn, job, shared_ref, pure=False, retries=self.RETRIES)
                        for job in jobs]
             for future in dask_completed(futures, loop=self.client.loop):
@@ -205,6 +207,30 @@ class DaskExecutor(InlineExecutor):
         finally:
             if not finished and futures and self.client.status == "running":
                 self.client.cancel(futures, force=True)  # Ctrl-C, an error, an early close
+
+    def _scatter(self, shared: dict):
+        """``shared`` on every worker, once; scattered again when a worker dies while it is sent.
+
+        A worker killed during the broadcast fails the whole scatter with a closed stream (seen: a
+        worker killed a second after a learn started), though the scheduler and the other workers
+        are fine; its jobs would be retried, so the data must not end the learn either."""
+        for attempt in range(1, self.RETRIES + 2):
+            try:
+                (ref,) = self.client.scatter([shared], broadcast=True, hash=False)
+                return ref
+            except (OSError, TimeoutError) as err:
+                if attempt > self.RETRIES:
+                    raise  # map_unordered says the cluster went
+                print(f"[learn] Dask: the shared data did not reach every worker ({str(err).splitlines()[0]}); "
+                      "sending it again", file=sys.stderr, flush=True)
+                # The scheduler may drop the client's connection with the failed broadcast: the client
+                # reconnects within a second or so, or the scheduler is gone.
+                deadline = time.monotonic() + 5.0
+                while self.client.status != "running" and time.monotonic() < deadline:
+                    time.sleep(0.1)
+                if self.client.status != "running":
+                    raise
+                time.sleep(0.5)  # let the scheduler notice the dead worker
 
     def close(self) -> None:
         try:

@@ -24,12 +24,13 @@ from symrl_learning.core.rollout import ModelPlant, rewards_along, rollout
 from symrl_learning.core.vi import transitions, value_iteration
 from symrl_learning.io.learn_config import LearnConfig, SearchSettings
 from symrl_learning.report.progress import progress_bar
-from symrl_learning.sngp import SNGPRegressor
+from symrl_learning.sngp.features import normalized_weights
 from symrl_learning.sngp.model import SymbolicExpression
+from symrl_learning.sngp.search import Search
 
 
 def sngp_params(s: SearchSettings, names, value_iteration: bool) -> dict:
-    """SNGPRegressor parameters of a search section: the process model climbs twice per
+    """SNGPRegressor (and Search) parameters of a search section: the process model climbs twice per
     epoch (the authors' scheme), value iteration once per iteration's generations."""
     generations = s.generations_per_iteration if value_iteration else s.n_epochs * s.epoch_length
     return dict(
@@ -81,12 +82,21 @@ def _vi_run(job, model, cfg: LearnConfig, xi, v_start=None):
     reward = cfg.reward.bind(lay)
     s = cfg.value
     tr = transitions(model, lay, xi, cfg.actions, reward)
-    reg = SNGPRegressor(**sngp_params(s, lay.regressors, True), warm_start=True, random_state=seed)
+    params = sngp_params(s, lay.regressors, True)
+    names = params.pop("variable_names")
+    search = Search(**params)  # not SNGPRegressor: a worker without scikit-learn (search.py)
+    x = np.ascontiguousarray(tr.xi, dtype=np.float64)
+    w = normalized_weights(x.shape[0], None)
+    state = None
 
-    def fit_next(x, targets, j):
-        reg.fit(x, targets)  # warm: from the last iteration's population
+    def fit_next(_, targets, j):
+        nonlocal state
+        if not np.all(np.isfinite(targets)):
+            raise ValueError(f"value iteration {j}: the Bellman targets are not all finite")
+        # Warm: from the last iteration's population.
+        state, v = search.fit(x, np.asarray(targets, dtype=np.float64), w, seed, names, state)
         # Through its dict, so V is scored exactly as the policy file will hold it.
-        return SymbolicExpression.from_dict(reg.to_dict())
+        return SymbolicExpression.from_dict(v.to_dict())
 
     out, rss = [], []
     for j, v, _ in value_iteration(tr, s.gamma, s.n_iterations, fit_next, v_start=v_start):

@@ -12,11 +12,14 @@ Modules: functions (the function set), expression (trees, text, whitelisting
 parser, evaluator), population (node array, lazy incremental evaluation,
 mutation with undo), features (projected Gram pool, greedy feature selection),
 engine (hill climbing in epochs), model (a fitted expression as data),
-regressor (the estimator), runs (multi-run fitting).
+search (the search on checked arrays, without scikit-learn), regressor (the
+estimator: scikit-learn's checks and fitted attributes around a search), runs
+(multi-run fitting).
 
 The estimator and the multi-run fitting load on first use: they bring in
-scikit-learn (about 1.2 s of imports here), which a process that only loads
-and evaluates fitted expressions (the policy node, evaluate) never needs.
+scikit-learn (about 1.2 s of imports here, and 86 MB), which a process that
+only loads and evaluates fitted expressions (the policy node, evaluate) never
+needs, nor a worker of learn (it searches with search.Search).
 """
 
 import importlib

@@ -22,30 +22,17 @@ re-evaluated on it.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from .blas import single_threaded_blas
-from .engine import SearchState, derived_random, run_epochs
-from .expression import Const, Var, fold_constants
-from .features import FeaturePool, normalized_weights
-from .functions import HOPPER_SET, resolve_function_set
+from .engine import SearchState
+from .features import normalized_weights
 from .model import SymbolicExpression
-from .population import Layout, Population
+from .search import Search, weighted_rmse
 
-
-class _Weights:
-    """Already-normalized weights (internal: skips re-normalizing)."""
-
-    def __init__(self, w):
-        self.w = w
-
-
-ABSURD_RATIO = 1e8  # a feature contributing this many times the target's spread is absurd
+_D = Search()  # the defaults, written once (search.py)
 
 
 class SNGPRegressor(RegressorMixin, BaseEstimator):
@@ -81,11 +68,13 @@ class SNGPRegressor(RegressorMixin, BaseEstimator):
     ``n_generations_done_``, ``n_epochs_done_``, ``n_features_in_`` (and ``feature_names_in_``).
     """
 
-    def __init__(self, population_size=500, n_generations=30000, epoch_length=1000, n_climbs=2,
-                 max_depth=7, n_features=10, n_head=50, n_constants=10, n_transformed=10,
-                 function_set=HOPPER_SET, linear_terms=True, const_sigma=0.3, ltv_iterations=100,
-                 early_stop_epochs=None, tol=1e-10, min_gain=1e-12, random_state=None, warm_start=False,
-                 variable_names=None):
+    def __init__(self, population_size=_D.population_size, n_generations=_D.n_generations,
+                 epoch_length=_D.epoch_length, n_climbs=_D.n_climbs, max_depth=_D.max_depth,
+                 n_features=_D.n_features, n_head=_D.n_head, n_constants=_D.n_constants,
+                 n_transformed=_D.n_transformed, function_set=_D.function_set, linear_terms=_D.linear_terms,
+                 const_sigma=_D.const_sigma, ltv_iterations=_D.ltv_iterations,
+                 early_stop_epochs=_D.early_stop_epochs, tol=_D.tol, min_gain=_D.min_gain, random_state=None,
+                 warm_start=False, variable_names=None):
         self.population_size = population_size
         self.n_generations = n_generations
         self.epoch_length = epoch_length
@@ -115,59 +104,36 @@ class SNGPRegressor(RegressorMixin, BaseEstimator):
             return int(np.random.SeedSequence().generate_state(1, np.uint64)[0] >> 1)
         return int(check_random_state(self.random_state).randint(0, 2**31 - 1))
 
-    def _epoch_plan(self) -> list[tuple[int, int]]:
-        """(number of epochs, epoch length) blocks covering n_generations per climb."""
-        if int(self.n_generations) < 0 or int(self.epoch_length) < 1:
-            raise ValueError(f"n_generations must be >= 0 and epoch_length >= 1, got {self.n_generations} "
-                             f"and {self.epoch_length}")
-        full, rest = divmod(int(self.n_generations), int(self.epoch_length))
-        plan = [(full, int(self.epoch_length))] if full else []
-        return plan + ([(1, rest)] if rest else [])
-
-    def _new_state(self, X, y, w, seed) -> SearchState:
-        functions = resolve_function_set(self.function_set)
-        layout = Layout.for_size(int(self.population_size), X.shape[1], int(self.n_head),
-                                 int(self.n_constants), int(self.n_transformed))
-        pop = Population(layout, functions, int(self.max_depth), X, derived_random(seed, 0))
-        return SearchState(pop, self._new_pool(X, y, w))
-
-    def _new_pool(self, X, y, w) -> FeaturePool:
-        return FeaturePool(X, y, w, int(self.n_head), int(self.n_features), bool(self.linear_terms),
-                           float(self.tol), float(self.min_gain))
+    def search(self) -> Search:
+        """The search these parameters describe (search.py)."""
+        return Search(**{name: getattr(self, name) for name in Search.names()})
 
     def fit(self, X, y, sample_weight=None, callback=None) -> "SNGPRegressor":
         """Evolve a model of y from X (n x n_vars); ``callback(state)`` after each epoch."""
         X, y = validate_data(self, X, y, y_numeric=True, dtype=np.float64, order="C", ensure_min_samples=2)
         y = np.asarray(y, dtype=float)
         w = normalized_weights(X.shape[0], sample_weight)
-        self._epoch_plan()  # refuse a bad budget before any work
-        with single_threaded_blas():
-            return self._fit(X, y, w, callback)
-
-    def _fit(self, X, y, w, callback) -> "SNGPRegressor":
+        search = self.search()
+        search.epoch_plan()  # refuse a bad budget before any work
         state = getattr(self, "_state", None) if self.warm_start else None
         if state is not None and state.pop.X is not None and state.pop.layout.n_vars == X.shape[1]:
             seed = self.seed_
-            same_X = state.pop.X.shape == X.shape and np.array_equal(state.pop.X, X)
-            if same_X and np.array_equal(state.pool.w, w):
-                state.pool.set_target(y)
-                state.rss, state.chosen = state.pool.select()
-            else:
-                if not same_X:
-                    state.pop.set_data(X)
-                state.pool = self._new_pool(X, y, w)
-                state.rebuild_pool()
         else:
-            seed = self._seed()
-            state = self._new_state(X, y, w, seed)
-            state.rebuild_pool()
+            seed, state = self._seed(), None
+        state, model = search.fit(X, y, w, seed, self._names(X.shape[1]), state, callback)
+        return self.adopt(model, seed, X, y, w, (state.generations_done, state.epochs_done), state)
+
+    def adopt(self, model: SymbolicExpression, seed: int, X, y, w, done: tuple[int, int],
+              state: SearchState | None = None) -> "SNGPRegressor":
+        """Take on the result of a search of y on X (weights w summing to 1) as ``fit`` does, for
+        a search run elsewhere (fit_runs' workers, which do not import scikit-learn).
+        ``done``: (generations, epochs) the search ran; ``state``: its population, for a warm start."""
         self.seed_ = seed
-        for n_epochs, length in self._epoch_plan():
-            state = run_epochs(state, self.seed_, n_epochs, length, int(self.n_climbs),
-                               float(self.const_sigma), int(self.ltv_iterations),
-                               self.early_stop_epochs, callback)
         self._state = state
-        self._extract(state, X, y, w)
+        self._set_fitted(model)
+        self.train_rmse_ = weighted_rmse(model, X, y, w)
+        self.condition_ = model.condition(X, w)
+        self.n_generations_done_, self.n_epochs_done_ = done
         return self
 
     # ------------------------------------------------------------ extraction
@@ -186,28 +152,8 @@ class SNGPRegressor(RegressorMixin, BaseEstimator):
 
         Usable from a ``fit`` callback to follow progress (costs one small solve).
         """
-        w = normalized_weights(X.shape[0], sample_weight) if not isinstance(sample_weight, _Weights) else sample_weight.w
-        pop = state.pop
-        memo: dict = {}
-        nodes = [Var(j) for j in state.pool.linear_used] if self.linear_terms else []
-        n_linear = len(nodes)
-        seen = set(nodes)
-        fold_memo: dict = {}
-        for h in state.head_nodes():
-            node = fold_constants(pop.to_expression(h, memo), fold_memo)
-            if not isinstance(node, Const) and node not in seen:
-                seen.add(node)
-                nodes.append(node)
-        return _least_squares(nodes, n_linear, X, y, w, self._names(X.shape[1]))
-
-    def _extract(self, state: SearchState, X, y, w):
-        model = self.model_of(state, X, y, _Weights(w))
-        self._set_fitted(model)
-        resid = model.predict(X) - y
-        self.train_rmse_ = float(math.sqrt(float(w @ (resid * resid))))
-        self.condition_ = model.condition(X, w)
-        self.n_generations_done_ = state.generations_done
-        self.n_epochs_done_ = state.epochs_done
+        w = normalized_weights(X.shape[0], sample_weight)
+        return self.search().model_of(state, X, y, w, self._names(X.shape[1]))
 
     def _set_fitted(self, model: SymbolicExpression):
         self.model_ = model
@@ -257,32 +203,3 @@ class SNGPRegressor(RegressorMixin, BaseEstimator):
         self._state = None
         return self
 
-
-def _least_squares(nodes, n_linear, X, y, w, names) -> SymbolicExpression:
-    """Weighted least squares of y on [1, features], dropping unusable evolved features."""
-    nodes = list(nodes)
-    sw = np.sqrt(w)
-    ys = sw * y
-    y_spread = math.sqrt(float(w @ (y - w @ y) ** 2)) or 1.0
-    while True:
-        probe = SymbolicExpression(tuple(nodes), (0.0,) * len(nodes), 0.0, names)
-        cols = [np.ones(X.shape[0])] + probe.feature_matrix(X)
-        M = np.column_stack(cols) * sw[:, None]
-        norms = np.linalg.norm(M, axis=0)
-        norms[norms == 0] = 1.0
-        sol, *_ = np.linalg.lstsq(M / norms, ys, rcond=None)
-        beta = sol / norms
-        spread = [math.sqrt(float(w @ (c - w @ c) ** 2)) for c in cols[1:]]
-        bad = [i for i, (b, s) in enumerate(zip(beta[1:], spread))
-               if not math.isfinite(b) or abs(b) * s > ABSURD_RATIO * y_spread]
-        bad = [i for i in bad if i >= n_linear] or bad
-        if not bad or not nodes:
-            break
-        # Drop the worst evolved feature first; linear terms only if nothing else is wrong.
-        worst = max(bad, key=lambda i: abs(beta[1 + i]) * spread[i] if math.isfinite(beta[1 + i]) else math.inf)
-        del nodes[worst]
-        n_linear -= worst < n_linear
-    if not np.all(np.isfinite(beta)):
-        beta = np.zeros_like(beta)
-        beta[0] = float(w @ y)
-    return SymbolicExpression(tuple(nodes), tuple(float(b) for b in beta[1:]), float(beta[0]), names)

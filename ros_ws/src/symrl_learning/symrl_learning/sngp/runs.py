@@ -3,6 +3,10 @@
 Run i gets the seed derived from (seed, i) by numpy's SeedSequence, so the
 runs, and hence the selected model, are the same whatever executor computes
 them and however many workers it has (parallel/executor.py).
+
+A run's worker searches with ``Search`` (search.py) and does not import
+scikit-learn (86 MB of a worker's memory here); the inputs are checked, and the
+runs' ``SNGPRegressor`` objects are built, in the calling process.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ import numpy as np
 
 from symrl_learning.parallel import make_executor
 
-from .regressor import SNGPRegressor
+from .features import normalized_weights
 
 
 def run_seeds(seed: int, n_runs: int) -> list[int]:
@@ -38,7 +42,7 @@ def rmse(pred, y, sample_weight=None) -> float:
 class RunsResult:
     """All runs of a multi-run fit; ``best`` is the validation-best model."""
 
-    models: list[SNGPRegressor]
+    models: list  # of SNGPRegressor
     seeds: list[int]
     train_rmse: np.ndarray
     val_rmse: np.ndarray
@@ -50,7 +54,7 @@ class RunsResult:
     cpu_seconds: np.ndarray | None = None  # CPU time of each run (what a run costs on a shared machine)
 
     @property
-    def best(self) -> SNGPRegressor:
+    def best(self):
         return self.models[self.best_index]
 
     @property
@@ -73,22 +77,21 @@ def select_best(val_rmse) -> int:
     return int(np.argmin(v))
 
 
-def _one_run(job, params, X_train, y_train, X_val, y_val, w_train, w_val, keep_state, trace):
+def _one_run(job, search, names, X_train, y_train, X_val, y_val, w_train, w_val, keep_state, trace):
+    """(index, model, validation RMSE, seconds, trace, CPU seconds, (generations, epochs), state or None)."""
     index, seed = job
     t0, c0 = time.perf_counter(), time.process_time()
-    model = SNGPRegressor(**params).set_params(random_state=seed)
     steps: list = []
 
     def follow(state):
         # (seconds so far, validation RMSE of the model this state stands for)
-        now = model.model_of(state, X_train, y_train, w_train)
+        now = search.model_of(state, X_train, y_train, w_train, names)
         steps.append((time.perf_counter() - t0, rmse(now.predict(X_val), y_val, w_val)))
 
-    model.fit(X_train, y_train, sample_weight=w_train, callback=follow if trace else None)
+    state, model = search.fit(X_train, y_train, w_train, seed, names, callback=follow if trace else None)
     val = rmse(model.predict(X_val), y_val, w_val)
-    if not keep_state:
-        model.drop_state()
-    return index, model, model.train_rmse_, val, time.perf_counter() - t0, steps, time.process_time() - c0
+    return (index, model, val, time.perf_counter() - t0, steps, time.process_time() - c0,
+            (state.generations_done, state.epochs_done), state if keep_state else None)
 
 
 def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, executor=None, progress=None,
@@ -106,17 +109,31 @@ def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, execut
     """
     if n_runs < 1:
         raise ValueError("n_runs must be >= 1")
+    # The checks of the estimator, here once: the workers get float64 C-order arrays and weights summing to 1.
+    from sklearn.utils.validation import check_array, check_X_y
+
+    from .regressor import SNGPRegressor
+
     params = dict(params)
     params.pop("random_state", None)
     bad = sorted(set(params) - set(SNGPRegressor().get_params()))
     if bad:  # fail before any run starts
         raise ValueError(f"invalid SNGPRegressor parameter(s) {bad}")
+    template = SNGPRegressor(**params)
+    search = template.search()
+    search.epoch_plan()
+    X_train, y_train = check_X_y(X_train, y_train, y_numeric=True, dtype=np.float64, order="C",
+                                 ensure_min_samples=2)
+    X_val = check_array(X_val, dtype=np.float64, order="C")
+    y_val = np.asarray(y_val, dtype=float).reshape(-1)
+    w_train = normalized_weights(X_train.shape[0], sample_weight)
+    names = template._names(X_train.shape[1])
     seeds = run_seeds(seed, n_runs)
     own = executor is None
     if own:
         executor = make_executor(-1 if n_jobs is not None and n_jobs < 0 else max(1, int(n_jobs or 1)))
-    shared = dict(params=params, X_train=np.asarray(X_train, dtype=float), y_train=y_train,
-                  X_val=np.asarray(X_val, dtype=float), y_val=y_val, w_train=sample_weight, w_val=val_sample_weight,
+    shared = dict(search=search, names=names, X_train=X_train, y_train=y_train,
+                  X_val=X_val, y_val=y_val, w_train=w_train, w_val=val_sample_weight,
                   keep_state=keep_state, trace=trace)
     results: list = [None] * n_runs
     t0 = time.perf_counter()
@@ -128,16 +145,17 @@ def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, execut
         stack.enter_context(contextlib.closing(runs))  # an error or Ctrl-C here stops the workers too
         for done, res in enumerate(runs, 1):
             results[res[0]] = res
-            best = min(best, res[3]) if math.isfinite(res[3]) else best
+            best = min(best, res[2]) if math.isfinite(res[2]) else best
             if progress is not None:
                 elapsed = time.perf_counter() - t0
                 progress({"done": done, "total": n_runs, "best_val_rmse": best, "elapsed_s": elapsed,
                           "eta_s": elapsed / done * (n_runs - done)})
-    models = [r[1] for r in results]
-    train = np.array([r[2] for r in results], dtype=float)
-    val = np.array([r[3] for r in results], dtype=float)
-    secs = np.array([r[4] for r in results], dtype=float)
+    models = [SNGPRegressor(**params, random_state=seed_i).adopt(r[1], seed_i, X_train, y_train, w_train, r[6], r[7])
+              for r, seed_i in zip(results, seeds)]
+    train = np.array([m.train_rmse_ for m in models], dtype=float)
+    val = np.array([r[2] for r in results], dtype=float)
+    secs = np.array([r[3] for r in results], dtype=float)
     return RunsResult(models, seeds, train, val, secs, select_best(val),
                       wall_seconds=time.perf_counter() - t0, n_jobs=min(executor.n_workers, n_runs),
-                      traces=[r[5] for r in results] if trace else [],
-                      cpu_seconds=np.array([r[6] for r in results], dtype=float))
+                      traces=[r[4] for r in results] if trace else [],
+                      cpu_seconds=np.array([r[5] for r in results], dtype=float))
