@@ -114,7 +114,8 @@ def main():
     ap.add_argument("--preset", default="demo")
     ap.add_argument("--skip-paper", action="store_true", help="leave out step 4 (about 6 minutes)")
     ap.add_argument("--skip-growth", action="store_true", help="leave out step 3 (about 4 minutes)")
-    ap.add_argument("--repeat", type=int, default=2, help="rounds of the four runs of step 1 (medians)")
+    ap.add_argument("--repeat", type=int, default=2, help="rounds of the four runs of step 1 (medians; even: "
+                    "forward and back)")
     args = ap.parse_args()
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
@@ -127,13 +128,16 @@ def main():
         bags = [collect(out / f"rec{s}", "arm", share / "protocol_arm.yaml", "arm_paper", s) for s in range(3)]
     print(f"bags: {[str(b) for b in bags]}; preset {args.preset}; {os.cpu_count()} cores", flush=True)
 
-    # Rounds interleave the four engines, so that a slow spell of the shared machine falls on all of
-    # them, each round in a rotated order (no engine always runs last); the figures are medians over rounds.
-    engines = (("embedded 1", ["--jobs", "1"]), ("embedded 2", ["--jobs", "2"]),
-               ("dask 1", ["--scheduler", "local:1"]), ("dask 2", ["--scheduler", "local:2"]))
+    # Rounds interleave the engines so that a slow spell of the shared machine falls on all of them. The
+    # machine's speed drifts by up to 40 % within minutes (an embedded learn took 107.6 s, and 148-153 s ten
+    # minutes later; with 0 % steal), so the runs compared with each other run side by side, and the order
+    # goes forward and back (e1 d1 e2 d2, then d2 e2 d1 e1): over an even number of rounds a steady drift
+    # falls on both engines alike. The figures are medians over rounds.
+    engines = (("embedded 1", ["--jobs", "1"]), ("dask 1", ["--scheduler", "local:1"]),
+               ("embedded 2", ["--jobs", "2"]), ("dask 2", ["--scheduler", "local:2"]))
     rounds: dict[str, list] = {name: [] for name, _ in engines}
     for k in range(args.repeat):
-        for name, engine in engines[k % len(engines):] + engines[:k % len(engines)]:
+        for name, engine in (engines if k % 2 == 0 else engines[::-1]):
             r = run_learn(bags[:1], cfg, args.preset, out / f"{name.replace(' ', '_')}_r{k}", engine)
             rounds[name].append(r)
             t_model, t_vi = (statistics.median(ts) for ts in task_seconds(r["summary"]))
@@ -150,7 +154,9 @@ def main():
     print("median wall over " + f"{args.repeat} round(s): " + ", ".join(f"{n} {w:.1f} s" for n, w in wall.items()))
     for n in (1, 2):
         e, d = wall[f"embedded {n}"], wall[f"dask {n}"]
-        print(f"Dask overhead at {n} worker(s): {100 * (d / e - 1):+.1f} % (target <= 5 %)")
+        pairs = [100 * (dr["wall_s"] / er["wall_s"] - 1) for er, dr in zip(rounds[f"embedded {n}"], rounds[f"dask {n}"])]
+        print(f"Dask overhead at {n} worker(s): {100 * (d / e - 1):+.1f} % (target <= 5 %); round by round, "
+              "the runs side by side: " + ", ".join(f"{p:+.1f} %" for p in pairs))
     # This machine's speed drifts by up to 2x over minutes (measured 2026-12-17: the same value-iteration run
     # 13 s and 25 s in one learn): the tasks' own times, pooled over all rounds, show whether a slower wall
     # time is the engine's cost inside the tasks or a slow spell.

@@ -207,12 +207,10 @@ def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor
             log(f"model {name}: the best run refitted inside model.bounds {list(cfg.model_bounds[name])}: "
                 f"val RMSE {unbounded:.3e} -> {val_rmse:.3e}")
         models[name] = expr
-        metrics[name] = {"val_rmse": val_rmse, "train_rmse": train_rmse, "run_rmses": list(runs.run_rmses),
-                         "condition": expr.condition(train.X, w_train), "readable": readable(expr, val.X, val.Y[:, i])}
+        metrics[name] = _output_metrics(expr, train, val, i, w_train, val_rmse, train_rmse, list(runs.run_rmses))
         seconds[name] = [float(t) for t in runs.seconds]
         log(f"model {name}: best val RMSE {val_rmse:.3e}, median of the runs {runs.median_val_rmse:.3e}, "
-            f"condition {_condition(metrics[name]['condition'])}: "
-            f"{name}[k+1] = {_clip(metrics[name]['readable'])}")
+            + _model_text(name, metrics[name]))
     return SymbolicModel(layout, models, metrics), seconds
 
 
@@ -228,17 +226,25 @@ def _fit_library_model(cfg: LearnConfig, train: NarxData, val: NarxData, weights
             w_train, w_val, seconds=s.operon_seconds, seed=stage_seed(cfg.seed, 1 + i),
             bounds=cfg.model_bounds.get(name))
         models[name] = expr
-        metrics[name] = {"val_rmse": val_rmse, "train_rmse": train_rmse, "run_rmses": [val_rmse],
-                         "condition": expr.condition(train.X, w_train), "readable": readable(expr, val.X, val.Y[:, i])}
+        metrics[name] = _output_metrics(expr, train, val, i, w_train, val_rmse, train_rmse, [val_rmse])
         seconds[name] = [secs]
         log(f"model {name} ({s.method}, degree {s.degree}, {len(expr.features)} terms): val RMSE {val_rmse:.3e} "
-            f"in {secs:.2f} s, condition {_condition(metrics[name]['condition'])}: "
-            f"{name}[k+1] = {_clip(metrics[name]['readable'])}")
+            f"in {secs:.2f} s, " + _model_text(name, metrics[name]))
     return SymbolicModel(layout, models, metrics), seconds
 
 
-def _condition(c: float | None) -> str:
-    return "inf (dependent regressors)" if c is None else f"{c:.3g}"
+def _output_metrics(expr, train: NarxData, val: NarxData, i: int, w_train, val_rmse: float, train_rmse: float,
+                    run_rmses: list) -> dict:
+    """What model.json keeps of one output's fit (model_file.py checks each field on load)."""
+    return {"val_rmse": val_rmse, "train_rmse": train_rmse, "run_rmses": run_rmses,
+            "condition": expr.condition(train.X, w_train), "readable": readable(expr, val.X, val.Y[:, i])}
+
+
+def _model_text(name: str, m: dict) -> str:
+    """The end of learn's line for one output: its condition and its expression (clipped)."""
+    c = m["condition"]
+    return (f"condition {'inf (dependent regressors)' if c is None else f'{c:.3g}'}: "
+            f"{name}[k+1] = {_clip(m['readable'])}")
 
 
 def _clip(text: str, n: int = 300) -> str:
