@@ -93,7 +93,7 @@ class Evaluator(Node):
         self.mode = "reset"
         outcome = {}
         services.PatientCall(self, self.reset_client, Reset.Request(state=[float(v) for v in x0]),
-                    lambda res: outcome.update(res=res), lambda why: outcome.update(why=why))
+                             lambda res: outcome.update(res=res), lambda why: outcome.update(why=why))
         self.spin_until(lambda: outcome, services.TRIES * services.ANSWER_S + 5.0, "reset: no outcome", check)
         if "why" in outcome:
             self.mode = None

@@ -85,7 +85,7 @@ class Excitation(Node):
             self.fail(f"no reset service at {self.reset_client.srv_name} within {self.timeout} s")
             return
         self.reset_call = PatientCall(self, self.reset_client, Reset.Request(state=state), self.on_reset_answer,
-                    lambda why: self.fail(f"no reset for episode {self.episode_index}: {why}"))
+                                      lambda why: self.fail(f"no reset for episode {self.episode_index}: {why}"))
 
     def on_reset_answer(self, res) -> None:
         if not res.success:

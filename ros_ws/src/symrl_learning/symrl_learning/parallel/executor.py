@@ -221,8 +221,9 @@ class DaskExecutor(InlineExecutor):
             except (OSError, TimeoutError) as err:
                 if attempt > self.RETRIES:
                     raise  # map_unordered says the cluster went
-                print(f"[learn] Dask: the shared data did not reach every worker ({str(err).splitlines()[0]}); "
-                      "sending it again", file=sys.stderr, flush=True)
+                why = (str(err).splitlines() or [type(err).__name__])[0]
+                print(f"[learn] Dask: the shared data did not reach every worker ({why}); sending it again",
+                      file=sys.stderr, flush=True)
                 # The scheduler may drop the client's connection with the failed broadcast: the client
                 # reconnects within a second or so, or the scheduler is gone.
                 deadline = time.monotonic() + 5.0

@@ -120,7 +120,7 @@ class SNGPRegressor(RegressorMixin, BaseEstimator):
             seed = self.seed_
         else:
             seed, state = self._seed(), None
-        state, model = search.fit(X, y, w, seed, self._names(X.shape[1]), state, callback)
+        state, model = search.fit(X, y, w, seed, self.variable_names_for(X.shape[1]), state, callback)
         return self.adopt(model, seed, X, y, w, (state.generations_done, state.epochs_done), state)
 
     def adopt(self, model: SymbolicExpression, seed: int, X, y, w, done: tuple[int, int],
@@ -138,7 +138,8 @@ class SNGPRegressor(RegressorMixin, BaseEstimator):
 
     # ------------------------------------------------------------ extraction
 
-    def _names(self, n_vars) -> tuple[str, ...]:
+    def variable_names_for(self, n_vars) -> tuple[str, ...]:
+        """The names of n_vars input columns: ``variable_names``, else those of the DataFrame fitted on, else x0.."""
         if self.variable_names is None:
             given = getattr(self, "feature_names_in_", None)
             return tuple(str(v) for v in given) if given is not None else tuple(f"x{i}" for i in range(n_vars))
@@ -153,7 +154,7 @@ class SNGPRegressor(RegressorMixin, BaseEstimator):
         Usable from a ``fit`` callback to follow progress (costs one small solve).
         """
         w = normalized_weights(X.shape[0], sample_weight)
-        return self.search().model_of(state, X, y, w, self._names(X.shape[1]))
+        return self.search().model_of(state, X, y, w, self.variable_names_for(X.shape[1]))
 
     def _set_fitted(self, model: SymbolicExpression):
         self.model_ = model

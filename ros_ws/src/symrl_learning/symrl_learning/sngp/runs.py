@@ -127,7 +127,7 @@ def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, execut
     X_val = check_array(X_val, dtype=np.float64, order="C")
     y_val = np.asarray(y_val, dtype=float).reshape(-1)
     w_train = normalized_weights(X_train.shape[0], sample_weight)
-    names = template._names(X_train.shape[1])
+    names = template.variable_names_for(X_train.shape[1])
     seeds = run_seeds(seed, n_runs)
     own = executor is None
     if own:
