@@ -22,11 +22,17 @@ class Server(Node):
         return response
 
 
+def client_graph(context, service):
+    """A node with a Reset client of ``service``, on an executor of its own."""
+    node = Node("client", context=context)
+    client = node.create_client(Reset, service)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    return node, client, executor
+
+
 def test_a_call_sent_before_the_service_exists_is_made_again(rclpy_context, spin_until):
-    client_node = Node("client", context=rclpy_context)
-    client = client_node.create_client(Reset, "reset")
-    executor = SingleThreadedExecutor(context=rclpy_context)
-    executor.add_node(client_node)
+    client_node, client, executor = client_graph(rclpy_context, "reset")
     outcome = {}
     call = PatientCall(client_node, client, Reset.Request(state=[1.0, 2.0]),
                        lambda res: outcome.update(res=res), lambda why: outcome.update(why=why),
@@ -46,10 +52,7 @@ def test_a_call_sent_before_the_service_exists_is_made_again(rclpy_context, spin
 
 
 def test_unanswered_calls_give_up_with_the_service_name(rclpy_context, spin_until):
-    node = Node("client", context=rclpy_context)
-    client = node.create_client(Reset, "nobody/reset")
-    executor = SingleThreadedExecutor(context=rclpy_context)
-    executor.add_node(node)
+    node, client, executor = client_graph(rclpy_context, "nobody/reset")
     outcome = {}
     t0 = time.monotonic()
     PatientCall(node, client, Reset.Request(), lambda res: outcome.update(res=res),
