@@ -10,6 +10,8 @@
    local:N``) at 1 and 2 workers, in ``--repeat`` interleaved rounds: median wall time, Dask's overhead at the same
    worker count (target <= 5 %), the speed-up of 2 workers over 1 (target
    >= 1.8x), and whether the four runs wrote the same bytes;
+   1b. ``--pairs`` times, embedded 1 and Dask 1 at the same time (one core each): Dask's overhead at
+   1 worker, wall and CPU, with the machine's drift the same for both;
 2. memory: every process of a run sampled every 0.2 s (peak RSS per worker
    process), and each value-iteration run's own RSS after its first and its
    last iteration (flat in the iterations: target peak <= 300 MB at the paper
@@ -42,24 +44,37 @@ from symrl_common.processes import executable
 ARTIFACTS = ("model.json", "policy.json", "value_functions.jsonl")
 
 
-def sample_tree(proc, period_s=0.2) -> dict[int, float]:
-    """Peak RSS (MB) of each process under ``proc`` (itself included) until it exits."""
+def sample_trees(procs, period_s=0.2) -> list[tuple[dict[int, float], float, float]]:
+    """For each process in ``procs``, until all have exited: the peak RSS (MB) of every process under it
+    (itself included), the CPU seconds (user + system) that tree used, as last seen before each of its
+    processes exited (so each process's last period, 0.2 s at most, is missed), and when it exited
+    (time.monotonic(), to a period)."""
     import psutil
 
-    peaks: dict[int, float] = {}
-    root = psutil.Process(proc.pid)
-    while proc.poll() is None:
-        try:
-            procs = [root] + root.children(recursive=True)
-        except psutil.NoSuchProcess:
-            break
-        for p in procs:
+    trees = [({}, {}) for _ in procs]  # (peak RSS by pid, CPU seconds by pid)
+    ended: list[float | None] = [None for _ in procs]
+    roots = [psutil.Process(proc.pid) for proc in procs]
+    while None in ended:
+        for i, (proc, root, (peaks, cpu)) in enumerate(zip(procs, roots, trees)):
+            if ended[i] is not None:
+                continue
+            if proc.poll() is not None:
+                ended[i] = time.monotonic()
+                continue
             try:
-                peaks[p.pid] = max(peaks.get(p.pid, 0.0), p.memory_info().rss / 1e6)
+                tree = [root] + root.children(recursive=True)
             except psutil.NoSuchProcess:
-                pass
+                continue
+            for p in tree:
+                try:
+                    with p.oneshot():
+                        peaks[p.pid] = max(peaks.get(p.pid, 0.0), p.memory_info().rss / 1e6)
+                        t = p.cpu_times()
+                        cpu[p.pid] = t.user + t.system
+                except psutil.NoSuchProcess:
+                    pass
         time.sleep(period_s)
-    return peaks
+    return [(peaks, sum(cpu.values()), end) for (peaks, cpu), end in zip(trees, ended)]
 
 
 def cpu_ticks() -> tuple[int, int]:
@@ -71,22 +86,36 @@ def cpu_ticks() -> tuple[int, int]:
 
 
 def run_learn(bags, cfg, preset, out, engine) -> dict:
-    cmd = [executable("symrl_learning", "learn"), *map(str, bags), "--config", str(cfg), "--preset", preset,
-           "--out", str(out), *engine]
+    return run_learns([(bags, cfg, preset, out, engine)])[0]
+
+
+def run_learns(specs) -> list[dict]:
+    """``learn`` once per (bags, cfg, preset, out, engine) in ``specs``, all at the same time; each one's
+    wall time, peak RSS per process, CPU seconds of its process tree, and summary."""
+    cmds = [[executable("symrl_learning", "learn"), *map(str, bags), "--config", str(cfg), "--preset", preset,
+             "--out", str(out), *engine] for bags, cfg, preset, out, engine in specs]
     t0, ticks0 = time.monotonic(), cpu_ticks()
-    with open(f"{out}.log", "w") as log:
-        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
-        peaks = sample_tree(proc)
-    wall = time.monotonic() - t0
+    logs = [open(f"{spec[3]}.log", "w") for spec in specs]
+    try:
+        procs = [subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT) for cmd, log in zip(cmds, logs)]
+        trees = sample_trees(procs)
+    finally:
+        for log in logs:
+            log.close()
     total, stolen = (b - a for a, b in zip(ticks0, cpu_ticks()))
-    if proc.returncode != 0:
-        sys.exit(f"bench_scaleout: {' '.join(cmd)} failed; see {out}.log")
-    summary = json.loads((Path(out) / "report" / "summary.json").read_text())
-    learn_pid = proc.pid
-    workers = {pid: mb for pid, mb in peaks.items() if pid != learn_pid}
-    return {"wall_s": wall, "steal": stolen / max(total, 1),
-            "learn_s": summary["wall_time_s"], "peaks": peaks, "learn_peak_mb": peaks.get(learn_pid),
-            "worker_peak_mb": max(workers.values()) if workers else None, "summary": summary, "out": str(out)}
+    results = []
+    for cmd, spec, proc, (peaks, cpu_s, ended) in zip(cmds, specs, procs, trees):
+        out = spec[3]
+        if proc.returncode != 0:
+            sys.exit(f"bench_scaleout: {' '.join(cmd)} failed; see {out}.log")
+        summary = json.loads((Path(out) / "report" / "summary.json").read_text())
+        workers = {pid: mb for pid, mb in peaks.items() if pid != proc.pid}
+        results.append({"wall_s": ended - t0, "steal": stolen / max(total, 1),
+                        "learn_s": summary["wall_time_s"], "cpu_s": cpu_s, "peaks": peaks,
+                        "learn_peak_mb": peaks.get(proc.pid),
+                        "worker_peak_mb": max(workers.values()) if workers else None, "summary": summary,
+                        "out": str(out)})
+    return results
 
 
 def same_bytes(a, b) -> bool:
@@ -107,38 +136,19 @@ def task_seconds(summary) -> tuple[list[float], list[float]]:
     return [t for ts in runs["model_run_s"].values() for t in ts], [f["seconds"] for f in runs["value_iteration_runs"]]
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--bag", action="append", default=[], help="arm bags (three; default: record them)")
-    ap.add_argument("--preset", default="demo")
-    ap.add_argument("--skip-paper", action="store_true", help="leave out step 4 (about 6 minutes)")
-    ap.add_argument("--skip-growth", action="store_true", help="leave out step 3 (about 4 minutes)")
-    ap.add_argument("--repeat", type=int, default=2, help="rounds of the four runs of step 1 (medians; even: "
-                    "forward and back)")
-    args = ap.parse_args()
-    out = Path(args.out).resolve()
-    out.mkdir(parents=True, exist_ok=True)
-    share = Path(get_package_share_directory("symrl_learning")) / "config"
-    cfg = share / "learn_arm.yaml"
-    bags = [Path(b) for b in args.bag]
-    if not bags:
-        from symrl_learning.cli.collect import collect
-
-        bags = [collect(out / f"rec{s}", "arm", share / "protocol_arm.yaml", "arm_paper", s) for s in range(3)]
-    print(f"bags: {[str(b) for b in bags]}; preset {args.preset}; {os.cpu_count()} cores", flush=True)
-
+def interleaved_rounds(bag, cfg, preset, out, repeat) -> dict[str, dict]:
+    """Step 1: the four engines, one after another, ``repeat`` rounds; the first round's runs by name."""
     # Rounds interleave the engines so that a slow spell of the shared machine falls on all of them. The
     # machine's speed drifts by up to 40 % within minutes (an embedded learn took 107.6 s, and 148-153 s ten
-    # minutes later; with 0 % steal), so the runs compared with each other run side by side, and the order
+    # minutes later; with 0 % steal), so the runs compared with each other run one right after the other, and the order
     # goes forward and back (e1 d1 e2 d2, then d2 e2 d1 e1): over an even number of rounds a steady drift
     # falls on both engines alike. The figures are medians over rounds.
     engines = (("embedded 1", ["--jobs", "1"]), ("dask 1", ["--scheduler", "local:1"]),
                ("embedded 2", ["--jobs", "2"]), ("dask 2", ["--scheduler", "local:2"]))
     rounds: dict[str, list] = {name: [] for name, _ in engines}
-    for k in range(args.repeat):
+    for k in range(repeat):
         for name, engine in (engines if k % 2 == 0 else engines[::-1]):
-            r = run_learn(bags[:1], cfg, args.preset, out / f"{name.replace(' ', '_')}_r{k}", engine)
+            r = run_learn([bag], cfg, preset, out / f"{name.replace(' ', '_')}_r{k}", engine)
             rounds[name].append(r)
             t_model, t_vi = (statistics.median(ts) for ts in task_seconds(r["summary"]))
             print(f"round {k + 1} {name:11s}: {r['wall_s']:6.1f} s wall (learn {r['learn_s']:.1f} s); peak RSS learn "
@@ -151,12 +161,13 @@ def main():
     every = [r for rs in rounds.values() for r in rs]
     print(f"same bytes ({', '.join(ARTIFACTS)}) in all {len(every)} runs: "
           f"{all(same_bytes(ref, r['out']) for r in every)}")
-    print("median wall over " + f"{args.repeat} round(s): " + ", ".join(f"{n} {w:.1f} s" for n, w in wall.items()))
+    print("median wall over " + f"{repeat} round(s): " + ", ".join(f"{n} {w:.1f} s" for n, w in wall.items()))
     for n in (1, 2):
         e, d = wall[f"embedded {n}"], wall[f"dask {n}"]
-        pairs = [100 * (dr["wall_s"] / er["wall_s"] - 1) for er, dr in zip(rounds[f"embedded {n}"], rounds[f"dask {n}"])]
-        print(f"Dask overhead at {n} worker(s): {100 * (d / e - 1):+.1f} % (target <= 5 %); round by round, "
-              "the runs side by side: " + ", ".join(f"{p:+.1f} %" for p in pairs))
+        pairs = [100 * (dr["wall_s"] / er["wall_s"] - 1)
+                 for er, dr in zip(rounds[f"embedded {n}"], rounds[f"dask {n}"])]
+        print(f"Dask overhead at {n} worker(s): {100 * (d / e - 1):+.1f} % (target <= 5 %); round by round: "
+              + ", ".join(f"{p:+.1f} %" for p in pairs))
     # This machine's speed drifts by up to 2x over minutes (measured 2026-12-17: the same value-iteration run
     # 13 s and 25 s in one learn): the tasks' own times, pooled over all rounds, show whether a slower wall
     # time is the engine's cost inside the tasks or a slow spell.
@@ -168,6 +179,58 @@ def main():
     for eng in ("embedded", "dask"):
         sp = wall[f"{eng} 1"] / wall[f"{eng} 2"]
         print(f"{eng}: 2 workers {sp:.2f}x faster than 1 (target >= 1.8x)")
+    return runs
+
+
+def side_by_side(bag, cfg, preset, out, pairs) -> None:
+    """Step 1b: the 1-worker engines at the same time, one core each, so that the machine's drift falls on
+    both alike (run after run it moved walls by 40 %, more than the 5 % asked). Dask's scheduler and nanny
+    then share the cores with both runs, not with Dask's alone, so the CPU seconds of each engine's whole
+    process tree are compared beside the wall times."""
+    walls, cpus = [], []
+    for k in range(pairs):
+        e, d = run_learns([([bag], cfg, preset, out / f"pair_embedded_1_r{k}", ["--jobs", "1"]),
+                           ([bag], cfg, preset, out / f"pair_dask_1_r{k}", ["--scheduler", "local:1"])])
+        walls.append(d["wall_s"] / e["wall_s"] - 1)
+        cpus.append(d["cpu_s"] / e["cpu_s"] - 1)
+        same = same_bytes(e["out"], d["out"])
+        print(f"pair {k + 1} (at the same time): embedded 1 {e['wall_s']:.1f} s wall, {e['cpu_s']:.1f} s CPU; "
+              f"Dask 1 {d['wall_s']:.1f} s wall, {d['cpu_s']:.1f} s CPU; Dask {100 * walls[-1]:+.1f} % wall, "
+              f"{100 * cpus[-1]:+.1f} % CPU; same bytes {same}; CPU time stolen by the host {100 * e['steal']:.0f} %",
+              flush=True)
+    print(f"Dask overhead at 1 worker, the engines at the same time (median of {pairs} pair(s)): "
+          f"{100 * statistics.median(walls):+.1f} % wall, {100 * statistics.median(cpus):+.1f} % CPU of the process "
+          "tree (target <= 5 %)", flush=True)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--bag", action="append", default=[], help="arm bags (three; default: record them)")
+    ap.add_argument("--preset", default="demo")
+    ap.add_argument("--skip-paper", action="store_true", help="leave out step 4 (about 6 minutes)")
+    ap.add_argument("--skip-growth", action="store_true", help="leave out step 3 (about 4 minutes)")
+    ap.add_argument("--repeat", type=int, default=2, help="rounds of the four runs of step 1 (medians; even: "
+                    "forward and back)")
+    ap.add_argument("--pairs", type=int, default=2, help="pairs of step 1b (embedded 1 and Dask 1 at the same time)")
+    args = ap.parse_args()
+    if args.repeat < 1 and not (args.skip_growth and args.skip_paper):
+        ap.error("steps 3 and 4 compare with step 1's runs: with --repeat 0, give --skip-growth and --skip-paper")
+    out = Path(args.out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    share = Path(get_package_share_directory("symrl_learning")) / "config"
+    cfg = share / "learn_arm.yaml"
+    bags = [Path(b) for b in args.bag]
+    if not bags:
+        from symrl_learning.cli.collect import collect
+
+        bags = [collect(out / f"rec{s}", "arm", share / "protocol_arm.yaml", "arm_paper", s) for s in range(3)]
+    print(f"bags: {[str(b) for b in bags]}; preset {args.preset}; {os.cpu_count()} cores", flush=True)
+
+    runs = interleaved_rounds(bags[0], cfg, args.preset, out, args.repeat) if args.repeat > 0 else {}
+
+    if args.pairs > 0:
+        side_by_side(bags[0], cfg, args.preset, out, args.pairs)
 
     if not args.skip_growth:
         three = run_learn(bags, cfg, args.preset, out / "embedded_2_3x", ["--jobs", "2"])
