@@ -44,11 +44,10 @@ from symrl_common.processes import executable
 ARTIFACTS = ("model.json", "policy.json", "value_functions.jsonl")
 
 
-def sample_trees(procs, period_s=0.2) -> list[tuple[dict[int, float], float, float]]:
-    """For each process in ``procs``, until all have exited: the peak RSS (MB) of every process under it
-    (itself included), the CPU seconds (user + system) that tree used, as last seen before each of its
-    processes exited (so each process's last period, 0.2 s at most, is missed), and when it exited
-    (time.monotonic(), to a period)."""
+def sample_trees(procs, period_s=0.2) -> list[tuple[dict[int, float], dict[int, float], float]]:
+    """For each process in ``procs``, until all have exited: the peak RSS (MB) and the CPU seconds (user +
+    system, as last seen before the process exited: its last period, 0.2 s at most, is missed) of every
+    process under it (itself included), by pid, and when it exited (time.monotonic(), to a period)."""
     import psutil
 
     trees = [({}, {}) for _ in procs]  # (peak RSS by pid, CPU seconds by pid)
@@ -74,7 +73,7 @@ def sample_trees(procs, period_s=0.2) -> list[tuple[dict[int, float], float, flo
                 except psutil.NoSuchProcess:
                     pass
         time.sleep(period_s)
-    return [(peaks, sum(cpu.values()), end) for (peaks, cpu), end in zip(trees, ended)]
+    return [(peaks, cpu, end) for (peaks, cpu), end in zip(trees, ended)]
 
 
 def cpu_ticks() -> tuple[int, int]:
@@ -104,14 +103,15 @@ def run_learns(specs) -> list[dict]:
             log.close()
     total, stolen = (b - a for a, b in zip(ticks0, cpu_ticks()))
     results = []
-    for cmd, spec, proc, (peaks, cpu_s, ended) in zip(cmds, specs, procs, trees):
+    for cmd, spec, proc, (peaks, cpu, ended) in zip(cmds, specs, procs, trees):
         out = spec[3]
         if proc.returncode != 0:
             sys.exit(f"bench_scaleout: {' '.join(cmd)} failed; see {out}.log")
         summary = json.loads((Path(out) / "report" / "summary.json").read_text())
         workers = {pid: mb for pid, mb in peaks.items() if pid != proc.pid}
         results.append({"wall_s": ended - t0, "steal": stolen / max(total, 1),
-                        "learn_s": summary["wall_time_s"], "cpu_s": cpu_s, "peaks": peaks,
+                        "learn_s": summary["wall_time_s"], "cpu_s": sum(cpu.values()),
+                        "learn_cpu_s": cpu.get(proc.pid, 0.0), "peaks": peaks,
                         "learn_peak_mb": peaks.get(proc.pid),
                         "worker_peak_mb": max(workers.values()) if workers else None, "summary": summary,
                         "out": str(out)})
@@ -140,8 +140,8 @@ def interleaved_rounds(bag, cfg, preset, out, repeat) -> dict[str, dict]:
     """Step 1: the four engines, one after another, ``repeat`` rounds; the first round's runs by name."""
     # Rounds interleave the engines so that a slow spell of the shared machine falls on all of them. The
     # machine's speed drifts by up to 40 % within minutes (an embedded learn took 107.6 s, and 148-153 s ten
-    # minutes later; with 0 % steal), so the runs compared with each other run one right after the other, and the order
-    # goes forward and back (e1 d1 e2 d2, then d2 e2 d1 e1): over an even number of rounds a steady drift
+    # minutes later; with 0 % steal), so the runs compared with each other run one right after the other, and
+    # the order goes forward and back (e1 d1 e2 d2, then d2 e2 d1 e1): over an even number of rounds a steady drift
     # falls on both engines alike. The figures are medians over rounds.
     engines = (("embedded 1", ["--jobs", "1"]), ("dask 1", ["--scheduler", "local:1"]),
                ("embedded 2", ["--jobs", "2"]), ("dask 2", ["--scheduler", "local:2"]))
@@ -195,7 +195,9 @@ def side_by_side(bag, cfg, preset, out, pairs) -> None:
         cpus.append(d["cpu_s"] / e["cpu_s"] - 1)
         same = same_bytes(e["out"], d["out"])
         print(f"pair {k + 1} (at the same time): embedded 1 {e['wall_s']:.1f} s wall, {e['cpu_s']:.1f} s CPU; "
-              f"Dask 1 {d['wall_s']:.1f} s wall, {d['cpu_s']:.1f} s CPU; Dask {100 * walls[-1]:+.1f} % wall, "
+              f"Dask 1 {d['wall_s']:.1f} s wall, {d['cpu_s']:.1f} s CPU (learn's own process "
+              f"{d['learn_cpu_s']:.1f} s, its nanny and worker {d['cpu_s'] - d['learn_cpu_s']:.1f} s); "
+              f"Dask {100 * walls[-1]:+.1f} % wall, "
               f"{100 * cpus[-1]:+.1f} % CPU; same bytes {same}; CPU time stolen by the host {100 * e['steal']:.0f} %",
               flush=True)
     print(f"Dask overhead at 1 worker, the engines at the same time (median of {pairs} pair(s)): "

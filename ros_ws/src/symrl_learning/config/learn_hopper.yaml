@@ -34,8 +34,8 @@ physical_check:              # keeps hopping for 10 s on the physical model
   initial_states: [[1.2, 0.0, 0.2, 0.0], [1.0, 0.0, 0.0, 0.0]]
   duration_s: 10.0
 presets:
-  small:                     # the CI's hopper story: about 2.5 minutes on 2 cores (see tests/test_hopper_story.py)
-    model: {n_runs: 8}
+  small:                     # the CI's hopper story: about 1.5 minutes on 2 cores (see tests/test_hopper_story.py)
+    model: {n_runs: 4}
     value: {n_runs: 8, n_iterations: 30}
   contact:                   # beyond the paper (README, "Outputs with a bound"): lags from the data, the foot's floor
     layout: {ny: auto, nu: auto, max_lag: 3}
