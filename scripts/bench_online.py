@@ -127,6 +127,8 @@ def main() -> int:
     ap.add_argument("--rule", choices=DATA_RULES, default="recent")
     ap.add_argument("--recent-weight", type=float, default=4.0)
     ap.add_argument("--cold", action="store_true", help="value iteration from 0, not from the current V")
+    ap.add_argument("--fresh-populations", action="store_true",
+                    help="every relearn's model runs start afresh, not from the last relearn's populations")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", help="write the curve here")
@@ -140,7 +142,8 @@ def main() -> int:
     rng = np.random.default_rng(args.seed)
     ep_steps = int(round(args.episode_s / cfg.ts))
     per_batch = max(1, args.batch_samples // (ep_steps + 1))
-    settings = OnlineSettings(args.rule, args.recent_weight, warm_start=not args.cold)
+    settings = OnlineSettings(args.rule, args.recent_weight, warm_start=not args.cold,
+                              warm_populations=not args.fresh_populations)
     keep = tempfile.TemporaryDirectory()
     samples = 0
     if args.from_nothing:
@@ -153,7 +156,8 @@ def main() -> int:
     current = str(Path(args.policy).resolve())
     reached, sse = judge(plant, cfg, current)
     print(f"plant {cfg.plant} with {physics}; preset {args.preset}, rule {args.rule}, "
-          f"{'cold' if args.cold else 'warm'} V, batches of {per_batch} x {ep_steps + 1} samples, "
+          f"{'cold' if args.cold else 'warm'} V, {'fresh' if args.fresh_populations else 'continued'} populations, "
+          f"batches of {per_batch} x {ep_steps + 1} samples, "
           f"epsilon {args.exploration}, seed {args.seed}", flush=True)
     print(f"batch 0: {samples} samples, {'the excitation' if args.from_nothing else 'nominal'} policy: {reached}/16 "
           f"starts, median steady-state error {sse:.3f} rad", flush=True)
@@ -183,7 +187,8 @@ def main() -> int:
             reached, sse = judge(plant, cfg, current)
             row = {"batch": b, "samples": samples, "swapped": ok, "why": why, "reached": reached, "sse": sse,
                    "relearn_s": wall, **{k: fig.get(k) for k in ("candidate_reward", "current_reward",
-                                                                  "candidate_rmse_held_out", "current_rmse_held_out")}}
+                                                                  "candidate_rmse_held_out", "current_rmse_held_out",
+                                                                  "model_start")}}
             curve.append(row)
             print(f"batch {b}: {samples} samples, held-out error {fig['candidate_rmse_held_out']:.3g} "
                   f"(current {fig['current_rmse_held_out']:.3g}), candidate reward {fig['candidate_reward']:.4g} "

@@ -250,9 +250,9 @@ def test_learn_refits_sngp_s_best_run_and_the_lag_screen_inside_model_bounds(tmp
     cfg = replace(cfg, model=replace(cfg.model, functions=("mul", "add", "sub")))
     layout = NarxLayout(("alpha",), 2, 2, "u")
     train, val = build_dataset(episodes, layout).split(2 / 3, 0)
-    plain, _ = fit_process_model(replace(cfg, layout=layout), train, val, InlineExecutor())
-    bounded, _ = fit_process_model(replace(cfg, layout=layout, model_bounds={"alpha": (0.0, None)}), train, val,
-                                   InlineExecutor())
+    plain, _, _ = fit_process_model(replace(cfg, layout=layout), train, val, InlineExecutor())
+    bounded, _, _ = fit_process_model(replace(cfg, layout=layout, model_bounds={"alpha": (0.0, None)}), train,
+                                      val, InlineExecutor())
     assert bounded.metrics["alpha"]["val_rmse"] < plain.metrics["alpha"]["val_rmse"] / 10
     assert bounded.predict(val.X).min() >= 0.0
     # The screen fits inside the clip too, so it sees the true order (ny 2, nu 2), not the floor's blur.

@@ -28,6 +28,8 @@ Parameters:
   data_rule        all | recent | window (default recent), ``recent_weight``
                    (default 4.0), ``window_batches`` (default 3)
   warm_start       value iteration from the current policy's V (default true)
+  warm_populations SNGP's model runs continue from the last relearn's populations
+                   (out/populations.json; default true; the first relearn starts afresh)
   jobs             worker processes of a relearn (default 1)
   nice             niceness added to the relearn's processes (default 10)
   judge_physics    KEY=VALUE entries: judge each candidate on the plant's
@@ -85,8 +87,8 @@ class OnlineLearner(Recorder):
         """Parameters, checked before anything is created; returns the first batch's bag path."""
         p = {name: self.declare_parameter(name, default).value for name, default in (
             ("config", ""), ("preset", "small"), ("policy", ""), ("out", ""), ("batch_samples", 200),
-            ("data_rule", "recent"), ("recent_weight", 4.0), ("window_batches", 3), ("warm_start", True), ("jobs", 1), ("nice", 10),
-            ("max_batches", 0))}
+            ("data_rule", "recent"), ("recent_weight", 4.0), ("window_batches", 3), ("warm_start", True),
+            ("warm_populations", True), ("jobs", 1), ("nice", 10), ("max_batches", 0))}
         base = self.declare_parameter("base_bags", Parameter.Type.STRING_ARRAY).value or []
         physics = self.declare_parameter("judge_physics", Parameter.Type.STRING_ARRAY).value
         starts = self.declare_parameter("starts", Parameter.Type.STRING_ARRAY).value or []
@@ -111,7 +113,7 @@ class OnlineLearner(Recorder):
         if p["data_rule"] not in DATA_RULES:
             raise ValueError(f"parameter data_rule must be one of {DATA_RULES}, got {p['data_rule']!r}")
         self.settings = OnlineSettings(p["data_rule"], float(p["recent_weight"]), int(p["window_batches"]),
-                                       bool(p["warm_start"]))
+                                       bool(p["warm_start"]), bool(p["warm_populations"]))
         if int(p["batch_samples"]) < 20 or int(p["jobs"]) < 1 or not 0 <= int(p["nice"]) <= 19:
             raise ValueError(f"batch_samples must be >= 20, jobs >= 1 and nice in 0..19; got "
                              f"{p['batch_samples']}, {p['jobs']}, {p['nice']}")

@@ -51,6 +51,7 @@ from symrl_learning.report.summary import learn_summary
 from symrl_learning.sngp import fit_runs
 from symrl_learning.sngp.model import SymbolicExpression
 from symrl_learning.sngp.runs import rmse
+from symrl_learning.sngp.search import Search
 from symrl_plants.specs import spec_of
 
 
@@ -179,16 +180,30 @@ def check_episodes(bag, episodes, expected: str | None) -> bool | None:
 
 
 # --- 2. process model ----------------------------------------------------
-def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor, weights=None):
-    """The process model, and each output's run times (s); ``weights``: (train, validation) row weights or None."""
+def model_search(cfg: LearnConfig) -> Search:
+    """The search each model run of ``fit_process_model`` runs (model.method sngp)."""
+    from symrl_learning.sngp.regressor import SNGPRegressor  # scikit-learn: only where it is used
+
+    return SNGPRegressor(**sngp_params(cfg.model, cfg.layout.columns, False)).search()
+
+
+def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor, weights=None, start=None,
+                      keep_states=False):
+    """(the process model, each output's run times (s), each output's run states).
+
+    ``weights``: (train, validation) row weights or None. SNGP only: ``start`` {output: [state structure
+    per run]} continues those runs (a run without one, or beyond the list, starts afresh);
+    ``keep_states``: return every run's final state so (else, and for the other methods: {})."""
     w_train, w_val = weights if weights is not None else (None, None)
     layout = cfg.layout
     s = cfg.model
     if s.method != "sngp":
-        return _fit_library_model(cfg, train, val, weights)
+        return (*_fit_library_model(cfg, train, val, weights), {})
     params = sngp_params(s, layout.columns, False)
-    models, metrics, seconds = {}, {}, {}
+    models, metrics, seconds, states = {}, {}, {}, {}
     for i, name in enumerate(layout.outputs):
+        runs_start = ((start or {}).get(name) or [])[:s.n_runs]
+        runs_start = runs_start + [None] * (s.n_runs - len(runs_start)) if runs_start else None
         with progress_bar(f"model {name}", s.n_runs) as bar:
             def progress(p, bar=bar):
                 bar.set_postfix_str(f"best val RMSE {p['best_val_rmse']:.3g}", refresh=False)
@@ -196,7 +211,10 @@ def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor
 
             runs = fit_runs(train.X, train.Y[:, i], val.X, val.Y[:, i], n_runs=s.n_runs,
                             seed=stage_seed(cfg.seed, 1 + i), executor=executor, progress=progress,
-                            sample_weight=w_train, val_sample_weight=w_val, **params)
+                            sample_weight=w_train, val_sample_weight=w_val, keep_state=keep_states,
+                            start=runs_start, **params)
+        if keep_states:
+            states[name] = runs.states
         best = runs.best
         expr, val_rmse, train_rmse = best.model_, runs.best_val_rmse, float(best.train_rmse_)
         if name in cfg.model_bounds:  # the best run's features, refitted inside the clip
@@ -211,7 +229,7 @@ def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor
         seconds[name] = [float(t) for t in runs.seconds]
         log(f"model {name}: best val RMSE {val_rmse:.3e}, median of the runs {runs.median_val_rmse:.3e}, "
             + _model_text(name, metrics[name]))
-    return SymbolicModel(layout, models, metrics), seconds
+    return SymbolicModel(layout, models, metrics), seconds, states
 
 
 def _fit_library_model(cfg: LearnConfig, train: NarxData, val: NarxData, weights=None):
@@ -372,7 +390,7 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None, lag_t
     train, val = data.subset(train_rows), data.subset(val_rows)
     log(f"{len(data)} NARX rows from {len(bags)} bag(s): {len(train)} train, {len(val)} validation")
 
-    model, model_seconds = fit_process_model(cfg, train, val, executor)
+    model, model_seconds, _ = fit_process_model(cfg, train, val, executor)
     # Free runs step through consecutive rows: those of the data before subsampling.
     multistep = multistep_errors(cfg, model, loaded_data.full, loaded_data.picked[val_rows])
     provenance = {"bags": data_info, "config": cfg.source, "preset": cfg.preset, "seed": cfg.seed,

@@ -7,9 +7,12 @@ One relearn, after each batch of closed-loop samples:
    weighted by the data rule (``DATA_RULES``). The newest batch's last
    ``HOLDOUT_FRACTION`` of rows is held out: the acceptance rule judges both
    models on it, data neither was fitted on;
-2. the process model refitted (the learn config's model search, as ``learn``);
+2. the process model refitted (the learn config's model search, as ``learn``),
+   each SNGP run continuing from the last relearn's population of the same run
+   (``warm_populations``; kept in ``populations.json`` beside the history, since
+   each relearn is a fresh process; the first relearn starts afresh);
 3. value iteration and selection on the new model (as ``learn``), warm-started
-   from the current policy's V (``warm_start``; the populations start afresh);
+   from the current policy's V (``warm_start``);
 4. the candidate written as ``policies/NNNN.json`` (atomically), and judged by
    ``accept``: finite, a better selection reward on the new model than the
    current policy gets on that model, and a one-step error on the held-out rows
@@ -31,9 +34,18 @@ from pathlib import Path
 import numpy as np
 
 from symrl_learning.core.narx import NarxData
+from symrl_learning.io.jsonfile import ArtifactError
 from symrl_learning.io.learn_config import LearnConfig
 from symrl_learning.io.policy_file import load_policy, policy_to_dict, save_policy
-from symrl_learning.pipeline.learn import LearnError, fit_process_model, model_data, read_bag, search_value
+from symrl_learning.io.populations_file import differing_settings, load_populations, save_populations
+from symrl_learning.pipeline.learn import (
+    LearnError,
+    fit_process_model,
+    model_data,
+    model_search,
+    read_bag,
+    search_value,
+)
 from symrl_learning.pipeline.value_search import symbolic_score
 from symrl_learning.sngp.model import SymbolicExpression
 
@@ -41,6 +53,7 @@ from symrl_learning.sngp.model import SymbolicExpression
 # the base recording; window: only the last ``window_batches`` batches, no base.
 DATA_RULES = ("all", "recent", "window")
 HOLDOUT_FRACTION = 1 / 3
+POPULATIONS = "populations.json"  # in the online learner's output folder, beside online.jsonl
 
 
 @dataclass(frozen=True)
@@ -49,6 +62,7 @@ class OnlineSettings:
     recent_weight: float = 4.0
     window_batches: int = 3
     warm_start: bool = True  # value iteration starts from the current policy's V (else from 0)
+    warm_populations: bool = True  # SNGP's model runs continue from the last relearn's populations
 
     def __post_init__(self):
         if self.data_rule not in DATA_RULES:
@@ -123,7 +137,12 @@ def relearn(cfg: LearnConfig, base_bags, batch_bags, current_path, out_dir, inde
     data, w, held_out, info = fit_data(cfg, base_bags, batch_bags, settings, work)
     tr, va = data.split_rows(cfg.train_fraction, cfg.split_seed + index)
     train, val = data.subset(tr), data.subset(va)
-    model, _ = fit_process_model(cfg, train, val, executor, weights=(w[tr], w[va]))
+    search = model_search(cfg) if settings.warm_populations and cfg.model.method == "sngp" else None
+    start, model_start = previous_populations(out_dir / POPULATIONS, search, cfg) if search else (None, "afresh")
+    model, _, states = fit_process_model(cfg, train, val, executor, weights=(w[tr], w[va]), start=start,
+                                         keep_states=search is not None)
+    if states:
+        save_populations(out_dir / POPULATIONS, search, states, {"online_batch": index, "config": cfg.source})
     v_start = current.value if current is not None and settings.warm_start else None
     table, best, selection, _, _ = search_value(cfg, model, train.xi, executor, v_start)
     v = SymbolicExpression.from_dict(table[best][3])
@@ -136,7 +155,8 @@ def relearn(cfg: LearnConfig, base_bags, batch_bags, current_path, out_dir, inde
     save_policy(path, doc)
     candidate = load_policy(path)  # exactly what the policy node will load
     figures = {"batch": index, "candidate": str(path), "candidate_reward": selection["cumulative_reward"],
-               "candidate_rmse_held_out": one_step_rmse(candidate.policy.model, held_out), **info}
+               "candidate_rmse_held_out": one_step_rmse(candidate.policy.model, held_out), **info,
+               "model_start": model_start}
     if current is not None:
         figures.update(current=str(current_path),
                        current_reward=symbolic_score(current.policy, cfg.selection_outputs, cfg.selection_horizon,
@@ -144,6 +164,30 @@ def relearn(cfg: LearnConfig, base_bags, batch_bags, current_path, out_dir, inde
                        current_rmse_held_out=one_step_rmse(current.policy.model, held_out))
     figures["relearn_s"] = time.monotonic() - t0
     return figures
+
+
+def previous_populations(path: Path, search, cfg: LearnConfig) -> tuple[dict | None, str]:
+    """(the runs' states to continue, or None, and what the relearn starts from, in words).
+
+    The file is the relearns' own: one that is missing, unreadable or made with another search starts
+    the runs afresh (said in the history), never stops the online learner."""
+    if not path.exists():
+        return None, "afresh (no populations yet)"
+    try:
+        settings, outputs = load_populations(path)
+    except ArtifactError as err:
+        return None, f"afresh ({err})"
+    other = differing_settings(settings, search)
+    if other:
+        return None, f"afresh ({path} was made with other {', '.join(other)})"
+    n_inputs = len(cfg.layout.columns)
+    for name in cfg.layout.outputs:
+        states = outputs.get(name)
+        if not states:
+            return None, f"afresh ({path} has no populations of {name!r})"
+        if any(st["population"]["layout"][0] != n_inputs for st in states):
+            return None, f"afresh ({path}: populations of {name!r} are not over {n_inputs} inputs)"
+    return outputs, f"continued from {path}"
 
 
 def accept(figures: dict) -> tuple[bool, str]:

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .features import FeaturePool
-from .population import LTV, Population
+from .population import LTV, Population, check_structure
 
 
 def derived_random(seed: int, *path: int) -> random.Random:
@@ -38,7 +38,7 @@ class SearchState:
     """One population, its feature pool on the same rows, and the current fitness."""
 
     pop: Population
-    pool: FeaturePool
+    pool: FeaturePool | None  # None in a state read back (from_structure) until a search builds it
     rss: float = float("inf")
     chosen: list[int] = field(default_factory=list)
     epochs_done: int = 0
@@ -48,6 +48,32 @@ class SearchState:
     def copy(self) -> "SearchState":
         return SearchState(self.pop.copy(), self.pool.copy(), self.rss, list(self.chosen),
                            self.epochs_done, self.generations_done, self.accepted)
+
+    COUNTERS = ("epochs_done", "generations_done", "accepted")
+
+    def structure(self) -> dict:
+        """What a search in another process continues from: the population (``Population.structure``)
+        and the counters; the epoch counter seeds the next epochs' random streams, so a continued run
+        draws new ones."""
+        return {"population": self.pop.structure(), **{k: int(getattr(self, k)) for k in self.COUNTERS}}
+
+    @classmethod
+    def check_structure(cls, doc) -> None:
+        """ValueError naming the field when ``doc`` is not a ``structure()`` (it may come from a file)."""
+        if not isinstance(doc, dict) or "population" not in doc:
+            raise ValueError("a search state must be a mapping with a 'population'")
+        for k in cls.COUNTERS:
+            v = doc.get(k)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"search state: {k} must be an integer >= 0, got {v!r}")
+        check_structure(doc["population"])
+
+    @classmethod
+    def from_structure(cls, doc: dict, X: np.ndarray) -> "SearchState":
+        """A state rebuilt from ``structure()`` on rows X, its feature pool left for ``Search.fit`` to
+        build; ValueError naming the field when the document is not one."""
+        cls.check_structure(doc)
+        return cls(Population.from_structure(doc["population"], X), None, **{k: doc[k] for k in cls.COUNTERS})
 
     def rebuild_pool(self):
         """Evaluate every head node and recompute the pool and the fitness from scratch."""

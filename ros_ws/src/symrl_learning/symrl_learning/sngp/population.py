@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .expression import Call, Const, Node, Var
-from .functions import LIMIT, Function
+from .functions import LIMIT, Function, resolve_function_set
 
 IDENT, CONST, LTV, FUNC = 0, 1, 2, 3
 COEF_LIMIT = 1e40  # bound on constants and transformed-variable coefficients
@@ -400,6 +400,52 @@ class Population:
         self.X = None
         self._cols = None
 
+    # ---------------------------------------------------------- structure
+
+    def structure(self) -> dict:
+        """The population without its data, as plain JSON-ready lists: what a later search, in another
+        process, continues from (``from_structure``). Cached outputs are not kept: the next search
+        evaluates the nodes on its own rows."""
+        lay = self.layout
+        return {"layout": [lay.n_vars, lay.n_constants, lay.n_transformed, lay.n_tail, lay.n_head],
+                "functions": [f.name for f in self.functions], "max_depth": self.max_depth,
+                "xscale": [float(v) for v in self._xscale],
+                "constants": [float(self.cval[i]) for i in range(lay.const_start, lay.ltv_start)],
+                "transformed": [[float(c) for c in self.cval[i]] for i in range(lay.ltv_start, lay.func_start)],
+                "nodes": [[self.fn[i], self.a[i], self.b[i]] for i in range(lay.func_start, lay.size)]}
+
+    @classmethod
+    def from_structure(cls, doc: dict, X: np.ndarray) -> "Population":
+        """A population rebuilt from ``structure()`` and evaluated lazily on X; ValueError naming the
+        field when the document is not a population (``check_structure``)."""
+        layout, functions = check_structure(doc)
+        new = object.__new__(cls)
+        new.layout = layout
+        new.functions = functions
+        new.arity = [f.arity for f in functions]
+        new.impl = [f.impl for f in functions]
+        new.max_depth = int(doc["max_depth"])
+        L = layout.size
+        new.kind = [IDENT] * layout.n_vars + [CONST] * layout.n_constants + [LTV] * layout.n_transformed
+        new.kind += [FUNC] * (L - len(new.kind))
+        new.fn, new.a, new.b = [0] * L, [0] * L, [0] * L
+        new.cval = [None] * layout.n_vars + [float(c) for c in doc["constants"]]
+        new.cval += [[float(c) for c in coef] for coef in doc["transformed"]]
+        new.cval += [None] * (L - len(new.cval))
+        for i, (f, a, b) in enumerate(doc["nodes"], layout.func_start):
+            new.fn[i], new.a[i], new.b[i] = int(f), int(a), int(b)
+        new.depth = [1] * L
+        new.deps = [[] for _ in range(L)]
+        for i in range(layout.func_start, L):
+            ops = new._active_ops(i)
+            new.depth[i] = 1 + max(new.depth[j] for j in ops)
+            for j in ops:
+                new.deps[j].append(i)
+        new._journal = None
+        new._xscale = [float(v) for v in doc["xscale"]]
+        new.set_data(X)
+        return new
+
     # ------------------------------------------------------------ exporting
 
     def to_expression(self, i, memo=None) -> Node:
@@ -447,3 +493,64 @@ def _affine(coef) -> Node:
         if cj != 0.0:
             node = Call("+", (node, Call("*", (Const(float(cj)), Var(j)))))
     return node
+
+
+def check_structure(doc) -> tuple[Layout, tuple[Function, ...]]:
+    """The layout and functions of a ``Population.structure()`` document; ValueError naming the first
+    field that is wrong (the document may come from a file)."""
+    if not isinstance(doc, dict):
+        raise ValueError(f"a population must be a mapping, got {type(doc).__name__}")
+    missing = [k for k in ("layout", "functions", "max_depth", "xscale", "constants", "transformed", "nodes")
+               if k not in doc]
+    if missing:
+        raise ValueError(f"population: missing {missing}")
+    sizes = doc["layout"]
+    if not (isinstance(sizes, list) and len(sizes) == 5 and all(_is_int(v) and v >= 0 for v in sizes)
+            and sizes[0] >= 1 and sizes[4] >= 1):
+        raise ValueError(f"population.layout: five counts (inputs >= 1, constants, transformed, tail, "
+                         f"head >= 1), got {sizes!r}")
+    layout = Layout(*(int(v) for v in sizes))
+    if not isinstance(doc["functions"], list):
+        raise ValueError(f"population.functions: a list of names, got {doc['functions']!r}")
+    functions = resolve_function_set(doc["functions"])
+    if len(functions) != len(doc["functions"]):
+        raise ValueError(f"population.functions: names repeated in {doc['functions']!r}")
+    max_depth = doc["max_depth"]
+    if not (_is_int(max_depth) and max_depth >= 2):
+        raise ValueError(f"population.max_depth: an integer >= 2, got {max_depth!r}")
+    _check_numbers("population.xscale", doc["xscale"], layout.n_vars, positive=True)
+    _check_numbers("population.constants", doc["constants"], layout.n_constants)
+    if not (isinstance(doc["transformed"], list) and len(doc["transformed"]) == layout.n_transformed):
+        raise ValueError(f"population.transformed: {layout.n_transformed} coefficient lists expected")
+    for k, coef in enumerate(doc["transformed"]):
+        _check_numbers(f"population.transformed[{k}]", coef, layout.n_vars + 1)
+    nodes = doc["nodes"]
+    if not (isinstance(nodes, list) and len(nodes) == layout.n_tail + layout.n_head):
+        raise ValueError(f"population.nodes: {layout.n_tail + layout.n_head} function nodes expected")
+    depth = [1] * layout.size
+    for k, node in enumerate(nodes):
+        i = layout.func_start + k
+        if not (isinstance(node, list) and len(node) == 3 and all(_is_int(v) for v in node)):
+            raise ValueError(f"population.nodes[{k}]: [function, operand, operand] integers, got {node!r}")
+        f, a, b = node
+        if not 0 <= f < len(functions):
+            raise ValueError(f"population.nodes[{k}]: function {f} of {len(functions)}")
+        ops = (a, b) if functions[f].arity == 2 else (a,)
+        if not all(0 <= j < i for j in (a, b)):  # the unused operand too: a mutation may make it used
+            raise ValueError(f"population.nodes[{k}]: operands {a}, {b} must lie below the node ({i})")
+        depth[i] = 1 + max(depth[j] for j in ops)
+        if depth[i] > max_depth:
+            raise ValueError(f"population.nodes[{k}]: depth {depth[i]} over max_depth {max_depth}")
+    return layout, functions
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _check_numbers(field: str, values, n: int, positive: bool = False) -> None:
+    if not (isinstance(values, list) and len(values) == n):
+        raise ValueError(f"{field}: {n} numbers expected, got {values!r}")
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or (positive and v <= 0):
+            raise ValueError(f"{field}: {v!r} is not a finite{' positive' if positive else ''} number")

@@ -20,6 +20,7 @@ import numpy as np
 
 from symrl_learning.parallel import make_executor
 
+from .engine import SearchState
 from .features import normalized_weights
 
 
@@ -52,6 +53,7 @@ class RunsResult:
     n_jobs: int = 1
     traces: list = field(default_factory=list)  # per run: [(seconds, val RMSE) after each epoch]
     cpu_seconds: np.ndarray | None = None  # CPU time of each run (what a run costs on a shared machine)
+    states: list = field(default_factory=list)  # with keep_state: each run's state structure (fit_runs' start)
 
     @property
     def best(self):
@@ -78,9 +80,11 @@ def select_best(val_rmse) -> int:
 
 
 def _one_run(job, search, names, X_train, y_train, X_val, y_val, w_train, w_val, keep_state, trace):
-    """(index, model, validation RMSE, seconds, trace, CPU seconds, (generations, epochs), state or None)."""
-    index, seed = job
+    """(index, model, validation RMSE, seconds, trace, CPU seconds, (generations, epochs), the state's
+    structure or None). ``job``: (index, seed) or (index, seed, structure of a state to continue)."""
+    index, seed, start = (*job, None)[:3]
     t0, c0 = time.perf_counter(), time.process_time()
+    state = SearchState.from_structure(start, X_train) if start is not None else None
     steps: list = []
 
     def follow(state):
@@ -88,14 +92,14 @@ def _one_run(job, search, names, X_train, y_train, X_val, y_val, w_train, w_val,
         now = search.model_of(state, X_train, y_train, w_train, names)
         steps.append((time.perf_counter() - t0, rmse(now.predict(X_val), y_val, w_val)))
 
-    state, model = search.fit(X_train, y_train, w_train, seed, names, callback=follow if trace else None)
+    state, model = search.fit(X_train, y_train, w_train, seed, names, state, callback=follow if trace else None)
     val = rmse(model.predict(X_val), y_val, w_val)
     return (index, model, val, time.perf_counter() - t0, steps, time.process_time() - c0,
-            (state.generations_done, state.epochs_done), state if keep_state else None)
+            (state.generations_done, state.epochs_done), state.structure() if keep_state else None)
 
 
 def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, executor=None, progress=None,
-             sample_weight=None, val_sample_weight=None, keep_state=False, trace=False,
+             sample_weight=None, val_sample_weight=None, keep_state=False, trace=False, start=None,
              **params) -> RunsResult:
     """n_runs independent fits with derived seeds; all kept, best on validation RMSE.
 
@@ -104,7 +108,10 @@ def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, execut
     local executor with n_jobs workers (-1: all CPUs). Results do not depend on either.
     progress: None or a callable taking a dict with done, total, best_val_rmse,
     elapsed_s, eta_s after each finished run.
-    keep_state: keep each run's population (memory: nodes x rows floats per run).
+    keep_state: keep each run's search state, as its structure (``states``: plain lists, no data; what
+    ``start`` takes), so that a later fit, in any process, continues the same runs.
+    start: None, or one structure per run (None: that run starts afresh): each run continues from
+    its population, on these rows (the warm start of a relearn).
     trace: record (seconds, validation RMSE) after every epoch of every run, in ``traces``.
     """
     if n_runs < 1:
@@ -129,6 +136,9 @@ def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, execut
     w_train = normalized_weights(X_train.shape[0], sample_weight)
     names = template.variable_names_for(X_train.shape[1])
     seeds = run_seeds(seed, n_runs)
+    if start is not None and len(start) != n_runs:
+        raise ValueError(f"start: {len(start)} states for {n_runs} runs")
+    jobs = [(i, s) if start is None or start[i] is None else (i, s, start[i]) for i, s in enumerate(seeds)]
     own = executor is None
     if own:
         executor = make_executor(-1 if n_jobs is not None and n_jobs < 0 else max(1, int(n_jobs or 1)))
@@ -138,7 +148,7 @@ def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, execut
     results: list = [None] * n_runs
     t0 = time.perf_counter()
     best = math.inf
-    runs = executor.map_unordered(_one_run, list(enumerate(seeds)), shared)
+    runs = executor.map_unordered(_one_run, jobs, shared)
     with contextlib.ExitStack() as stack:
         if own:
             stack.enter_context(executor)
@@ -150,7 +160,7 @@ def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, execut
                 elapsed = time.perf_counter() - t0
                 progress({"done": done, "total": n_runs, "best_val_rmse": best, "elapsed_s": elapsed,
                           "eta_s": elapsed / done * (n_runs - done)})
-    models = [SNGPRegressor(**params, random_state=seed_i).adopt(r[1], seed_i, X_train, y_train, w_train, r[6], r[7])
+    models = [SNGPRegressor(**params, random_state=seed_i).adopt(r[1], seed_i, X_train, y_train, w_train, r[6])
               for r, seed_i in zip(results, seeds)]
     train = np.array([m.train_rmse_ for m in models], dtype=float)
     val = np.array([r[2] for r in results], dtype=float)
@@ -158,4 +168,5 @@ def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, execut
     return RunsResult(models, seeds, train, val, secs, select_best(val),
                       wall_seconds=time.perf_counter() - t0, n_jobs=min(executor.n_workers, n_runs),
                       traces=[r[4] for r in results] if trace else [],
-                      cpu_seconds=np.array([r[5] for r in results], dtype=float))
+                      cpu_seconds=np.array([r[5] for r in results], dtype=float),
+                      states=[r[7] for r in results] if keep_state else [])

@@ -77,7 +77,7 @@ class Search:
         with single_threaded_blas():
             if state is not None and state.pop.X is not None and state.pop.layout.n_vars == X.shape[1]:
                 same_X = state.pop.X.shape == X.shape and np.array_equal(state.pop.X, X)
-                if same_X and np.array_equal(state.pool.w, w):
+                if same_X and state.pool is not None and np.array_equal(state.pool.w, w):
                     state.pool.set_target(y)
                     state.rss, state.chosen = state.pool.select()
                 else:
