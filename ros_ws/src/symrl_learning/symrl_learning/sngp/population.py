@@ -22,6 +22,7 @@ mutation is undone exactly (structure, depths, cached outputs, dirty flags).
 
 from __future__ import annotations
 
+import math
 import random
 from dataclasses import dataclass
 
@@ -550,7 +551,17 @@ def _is_int(v) -> bool:
 
 def _check_numbers(field: str, values, n: int, positive: bool = False) -> None:
     if not (isinstance(values, list) and len(values) == n):
-        raise ValueError(f"{field}: {n} numbers expected, got {values!r}")
+        got = f"{len(values)}" if isinstance(values, list) else type(values).__name__
+        raise ValueError(f"{field}: {n} numbers expected, got {got}")
     for v in values:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or (positive and v <= 0):
-            raise ValueError(f"{field}: {v!r} is not a finite{' positive' if positive else ''} number")
+        if not (_is_finite(v) and (not positive or v > 0)):
+            raise ValueError(f"{field}: {v!r:.40} is not a finite{' positive' if positive else ''} number")
+
+
+def _is_finite(v) -> bool:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(v))
+    except OverflowError:  # a JSON integer beyond any float
+        return False
