@@ -151,7 +151,7 @@ def main() -> int:
         samples = excite(bag, plant, args.from_nothing, args.seed, Path(args.config).with_name("protocol_arm.yaml"))
         learn([bag], cfg, Path(keep.name) / "initial", args.jobs)
         args.policy, args.bag = str(Path(keep.name) / "initial" / "policy.json"), [str(bag)]
-        print(f"from nothing: {samples} samples of excitation on the changed plant, learnt at preset {args.preset}",
+        print(f"from nothing: {samples} samples of excitation on the plant ({physics}), learnt at preset {args.preset}",
               flush=True)
     current = str(Path(args.policy).resolve())
     reached, sse = judge(plant, cfg, current)
