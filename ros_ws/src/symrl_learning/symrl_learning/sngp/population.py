@@ -81,6 +81,18 @@ class Population:
                  rng: random.Random, const_range=(-5.0, 5.0)):
         if max_depth < 2:
             raise ValueError(f"max_depth must be >= 2, got {max_depth}")
+        self._blank(layout, functions, max_depth)
+        X = np.asarray(X, dtype=float)
+        std = X.std(axis=0) if X.ndim == 2 and X.shape[0] > 1 else np.ones(layout.n_vars)
+        # Input scales, so that transformed-variable coefficients start and move in proportion.
+        self._xscale = [float(s) if np.isfinite(s) and s > 0 else 1.0 for s in np.atleast_1d(std)]
+        self._anchor_rows = X if X.ndim == 2 and len(X) else np.zeros((1, layout.n_vars))
+        self._init_structure(rng, const_range)
+        del self._anchor_rows
+        self.set_data(X)
+
+    def _blank(self, layout: Layout, functions: tuple[Function, ...], max_depth: int) -> None:
+        """Every node a terminal of depth 1 with no operands, no data: what a structure is filled into."""
         self.layout = layout
         self.functions = functions
         self.arity = [f.arity for f in functions]
@@ -98,14 +110,13 @@ class Population:
         self.vals: list[np.ndarray | None] = [None] * L
         self.dirty = [True] * L
         self._journal: list | None = None
-        X = np.asarray(X, dtype=float)
-        std = X.std(axis=0) if X.ndim == 2 and X.shape[0] > 1 else np.ones(layout.n_vars)
-        # Input scales, so that transformed-variable coefficients start and move in proportion.
-        self._xscale = [float(s) if np.isfinite(s) and s > 0 else 1.0 for s in np.atleast_1d(std)]
-        self._anchor_rows = X if X.ndim == 2 and len(X) else np.zeros((1, layout.n_vars))
-        self._init_structure(rng, const_range)
-        del self._anchor_rows
-        self.set_data(X)
+
+    def _link(self, i) -> None:
+        """Function node i's depth, and i in its operands' dependents lists (built bottom-up)."""
+        ops = self._active_ops(i)
+        self.depth[i] = 1 + max(self.depth[j] for j in ops)
+        for j in ops:
+            self.deps[j].append(i)
 
     # ------------------------------------------------------------ structure
 
@@ -149,9 +160,7 @@ class Population:
             self.fn[i] = f
             self.a[i] = self._random_operand(rng, i, self.max_depth - 1)
             self.b[i] = self._random_operand(rng, i, self.max_depth - 1)
-            self.depth[i] = 1 + max(self.depth[j] for j in self._active_ops(i))
-            for j in self._active_ops(i):
-                self.deps[j].append(i)
+            self._link(i)
 
     def set_data(self, X: np.ndarray):
         """Adopt new input rows: every cached output becomes dirty (structure kept)."""
@@ -421,28 +430,14 @@ class Population:
         field when the document is not a population (``check_structure``)."""
         layout, functions = check_structure(doc)
         new = object.__new__(cls)
-        new.layout = layout
-        new.functions = functions
-        new.arity = [f.arity for f in functions]
-        new.impl = [f.impl for f in functions]
-        new.max_depth = int(doc["max_depth"])
-        L = layout.size
-        new.kind = [IDENT] * layout.n_vars + [CONST] * layout.n_constants + [LTV] * layout.n_transformed
-        new.kind += [FUNC] * (L - len(new.kind))
-        new.fn, new.a, new.b = [0] * L, [0] * L, [0] * L
-        new.cval = [None] * layout.n_vars + [float(c) for c in doc["constants"]]
-        new.cval += [[float(c) for c in coef] for coef in doc["transformed"]]
-        new.cval += [None] * (L - len(new.cval))
+        new._blank(layout, functions, int(doc["max_depth"]))
+        for i, c in enumerate(doc["constants"], layout.const_start):
+            new.cval[i] = float(c)
+        for i, coef in enumerate(doc["transformed"], layout.ltv_start):
+            new.cval[i] = [float(c) for c in coef]
         for i, (f, a, b) in enumerate(doc["nodes"], layout.func_start):
-            new.fn[i], new.a[i], new.b[i] = int(f), int(a), int(b)
-        new.depth = [1] * L
-        new.deps = [[] for _ in range(L)]
-        for i in range(layout.func_start, L):
-            ops = new._active_ops(i)
-            new.depth[i] = 1 + max(new.depth[j] for j in ops)
-            for j in ops:
-                new.deps[j].append(i)
-        new._journal = None
+            new.fn[i], new.a[i], new.b[i] = f, a, b
+            new._link(i)
         new._xscale = [float(v) for v in doc["xscale"]]
         new.set_data(X)
         return new
