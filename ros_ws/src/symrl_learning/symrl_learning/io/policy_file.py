@@ -4,14 +4,16 @@
      "plant": "arm", "ts": 0.05,
      "input_limits": [-5.0, 5.0],   # optional: the plant's input range (the learn config's)
      "model": {<a whole symrl.model/1 document, inline>},
-     "value": {<SymbolicExpression.to_dict() of V over the regressor columns>},
+     "value": {<SymbolicExpression.to_dict() of V over its inputs>},
      "actions": [-5, ..., 5], "gamma": 0.99,
      "input_delay": 0,   # optional: samples from a decision to its application
      "reward": {"type": "quadratic_tracking", "output": "alpha", "reference": 0.785..., ...},
      "selection": {"cumulative_reward": ..., "run": r, "iteration": j, ...},
      "provenance": {...}}
 
-V takes the regressor xi_k only (its variables are the model's regressors).
+V takes the regressor xi_k only. Its variables are the model's regressors, or, where the reward
+declares an output periodic (``angles``), the inputs core/value_inputs.py makes of them: the
+angle's sin and cos and its wrapped steps. The variable names say which.
 Loading parses expressions with the whitelisting parser (never eval) and
 refuses anything malformed with an ArtifactError naming the file and field.
 """
@@ -28,6 +30,7 @@ import numpy as np
 from symrl_learning.core.narx import NarxLayout
 from symrl_learning.core.policy import GreedyPolicy
 from symrl_learning.core.reward import RewardError, parse_reward
+from symrl_learning.core.value_inputs import ValueFunction, ValueInputs
 from symrl_learning.io.jsonfile import ArtifactError, read_json, write_json_atomic
 from symrl_learning.io.model_file import model_from_dict, model_to_dict, read_expression
 from symrl_learning.sngp.model import SymbolicExpression
@@ -44,7 +47,7 @@ class LoadedPolicy:
     ts: float
     layout: NarxLayout
     policy: GreedyPolicy
-    value: SymbolicExpression  # V over the regressors
+    value: ValueFunction  # V over the regressor (through its inputs)
     input_limits: tuple[float, float] | None  # the plant's input range, when the file gives it
     doc: dict
 
@@ -56,8 +59,9 @@ class LoadedPolicy:
 def policy_to_dict(plant, ts, model, value: SymbolicExpression, actions, gamma, reward_spec, selection, provenance,
                    input_delay: int = 0, input_limits=None):
     v = value.to_dict()
-    if v.get("variables") != list(model.layout.regressors):
-        raise ValueError(f"V-function variables {v.get('variables')} are not the regressors {list(model.layout.regressors)}")
+    names = list(_value_inputs(v, model.layout, reward_spec.angles).names)
+    if v.get("variables") != names:
+        raise ValueError(f"V-function variables {v.get('variables')} are not V's inputs {names}")
     doc = {
         "format": POLICY_FORMAT,
         "plant": str(plant),
@@ -90,7 +94,6 @@ def policy_from_dict(doc, path="<dict>", sha256: str = "") -> LoadedPolicy:
             raise ArtifactError(path, key, "missing")
     model = model_from_dict(doc["model"], f"{path} (model)")
     layout = model.layout
-    value = read_expression(doc["value"], path, "value", layout.regressors)
     try:
         actions = np.array([float(a) for a in doc["actions"]])
     except (TypeError, ValueError):
@@ -117,8 +120,20 @@ def policy_from_dict(doc, path="<dict>", sha256: str = "") -> LoadedPolicy:
         reward = parse_reward(doc["reward"], "reward").bind(layout)
     except RewardError as err:
         raise ArtifactError(path, "reward", str(err)) from None
+    inputs = _value_inputs(doc["value"], layout, reward.spec.angles)
+    value = ValueFunction(read_expression(doc["value"], path, "value", inputs.names), inputs)
     policy = GreedyPolicy(layout, model, value, actions, reward, float(gamma), delay)
     return LoadedPolicy(str(path), sha256, str(doc["plant"]), float(ts), layout, policy, value, limits, doc)
+
+
+def _value_inputs(vdoc, layout: NarxLayout, angles) -> ValueInputs:
+    """What V sees, by its variable names: the regressors (always read so: files written before angles
+    had inputs of their own), or the periodic inputs of the reward's angles."""
+    raw = ValueInputs(layout)
+    names = vdoc.get("variables") if isinstance(vdoc, dict) else None
+    if not angles or names == list(raw.names):
+        return raw
+    return ValueInputs(layout, angles)
 
 
 def load_policy(path) -> LoadedPolicy:

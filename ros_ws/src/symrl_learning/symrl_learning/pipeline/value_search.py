@@ -21,6 +21,7 @@ import numpy as np
 
 from symrl_learning.core.policy import Greedy, GreedyPolicy
 from symrl_learning.core.rollout import ModelPlant, rewards_along, rollout
+from symrl_learning.core.value_inputs import ValueFunction, ValueInputs
 from symrl_learning.core.vi import transitions, value_iteration
 from symrl_learning.io.learn_config import LearnConfig, SearchSettings
 from symrl_learning.report.progress import progress_bar
@@ -41,6 +42,7 @@ def sngp_params(s: SearchSettings, names, value_iteration: bool) -> dict:
         max_depth=s.max_depth,
         n_features=s.n_features,
         function_set=s.functions,
+        max_cancellation=s.max_cancellation,
         variable_names=list(names),
     )
 
@@ -82,10 +84,11 @@ def _vi_run(job, model, cfg: LearnConfig, xi, v_start=None):
     reward = cfg.reward.bind(lay)
     s = cfg.value
     tr = transitions(model, lay, xi, cfg.actions, reward)
-    params = sngp_params(s, lay.regressors, True)
+    inputs = ValueInputs(lay, cfg.reward.angles)  # an angle through its period (value_inputs.py)
+    params = sngp_params(s, inputs.names, True)
     names = params.pop("variable_names")
     search = Search(**params)  # not SNGPRegressor: a worker without scikit-learn (search.py)
-    x = np.ascontiguousarray(tr.xi, dtype=np.float64)
+    x = np.ascontiguousarray(inputs(tr.xi), dtype=np.float64)
     w = normalized_weights(x.shape[0], None)
     state = None
 
@@ -96,7 +99,7 @@ def _vi_run(job, model, cfg: LearnConfig, xi, v_start=None):
         # Warm: from the last iteration's population.
         state, v = search.fit(x, np.asarray(targets, dtype=np.float64), w, seed, names, state)
         # Through its dict, so V is scored exactly as the policy file will hold it.
-        return SymbolicExpression.from_dict(v.to_dict())
+        return ValueFunction(SymbolicExpression.from_dict(v.to_dict()), inputs)
 
     out, rss = [], []
     for j, v, _ in value_iteration(tr, s.gamma, s.n_iterations, fit_next, v_start=v_start):
@@ -112,7 +115,7 @@ def _vi_run(job, model, cfg: LearnConfig, xi, v_start=None):
 def run_value_iteration(cfg: LearnConfig, model, xi: np.ndarray, executor, seeds, v_start=None):
     """Every run's (iteration, score, V dict) list, by run index, and every run's figures (see _vi_run).
 
-    ``v_start``: every run's V_0 (a SymbolicExpression; default 0)."""
+    ``v_start``: every run's V_0 (a ValueFunction; default 0)."""
     results: dict[int, list] = {}
     figures: dict[int, dict] = {}
     best = -math.inf
