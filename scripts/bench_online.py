@@ -106,7 +106,8 @@ def excite(path: Path, plant, n_samples: int, seed: int, paper_protocol: Path) -
 
 def judge(plant, cfg, path):
     res, _ = evaluate_starts(plant, load_policy(path).policy, cfg.check_states, cfg.check_duration_s,
-                             cfg.check_tolerance, plant_delay=cfg.input_delay)
+                             cfg.check_tolerance, cfg.check_reach_within_s, plant_delay=cfg.input_delay,
+                             start_at_rest=cfg.check_start_at_rest)
     return sum(r.reached for r in res), float(np.median([r.steady_state_error for r in res]))
 
 

@@ -190,3 +190,25 @@ def test_angles_declare_periodic_outputs_for_the_reward():
     hopper = yaml.safe_load((CONFIG / "learn_hopper.yaml").read_text())
     hopper["angles"] = ["y1"]
     assert "['y1'] are not angles of the hopper" in refused(hopper)
+
+
+def test_the_swing_up_config_parses_as_its_own_task():
+    for preset in [None, "demo", "small"]:
+        cfg = load_config(CONFIG / "learn_arm_swingup.yaml", preset)
+        assert cfg.plant == "arm" and cfg.angles == ("alpha",) and cfg.actions == tuple(range(-3, 4))
+        assert cfg.reward.reference == pytest.approx(np.pi) and cfg.check_reach_within_s == 10.0
+        assert cfg.check_start_at_rest
+    paper = load_config(CONFIG / "learn_arm.yaml")
+    assert paper.check_reach_within_s == 5.0 and not paper.check_start_at_rest  # the paper's arm claim, as run
+    doc = arm_doc()
+    doc["physical_check"]["start_at_rest"] = "yes"
+    assert "physical_check.start_at_rest: must be true or false" in refused(doc)
+
+
+def test_max_cancellation_is_off_by_default_and_checked():
+    assert load_config(CONFIG / "learn_arm.yaml").model.max_cancellation is None
+    doc = arm_doc()
+    doc["model"]["max_cancellation"] = 1000
+    assert parse_config(doc, "cfg.yaml").model.max_cancellation == 1000.0
+    doc["model"]["max_cancellation"] = 0.5
+    assert "model.max_cancellation: must be a finite number in (1.0" in refused(doc)

@@ -55,11 +55,12 @@ class Rig(Node):
 
 
 @pytest.fixture
-def graph(rclpy_context, spin_until, tmp_path):
+def graph(rclpy_context, spin_until, tmp_path, request):
     path = write_policy(tmp_path / "policy.json")
+    extra = [Parameter(k, value=v) for k, v in getattr(request, "param", {}).items()]  # indirect parameters
     node = PolicyNode(context=rclpy_context,
                       parameter_overrides=[Parameter("policy", value=str(path)), Parameter("plant", value="arm"),
-                                           Parameter("diagnostics_period", value=0.2)])
+                                           Parameter("diagnostics_period", value=0.2), *extra])
     rig = Rig(rclpy_context)
     ex = SingleThreadedExecutor(context=rclpy_context)
     ex.add_node(node)
@@ -117,6 +118,17 @@ def test_window_restarts_after_a_gap_and_a_reset(graph):
     assert (reset.u, reset.action_index) == (0.0, -1)
     assert step(1, 1.0, 0.0).action_index >= 0
     assert node.window.breaks == 2
+
+
+@pytest.mark.parametrize("graph", [{"start_at_rest": True}], indirect=True)
+def test_start_at_rest_decides_from_the_first_sample_after_a_reset_only(graph):
+    node, rig, ex, step, path = graph
+    first = step(0, 0.1, 0.0)  # a reset: at rest at 0.1
+    assert first.source == "policy" and first.u == expected_u(path, [0.1, 0.1, 0.0])
+    assert step(1, 0.12, first.u).u == expected_u(path, [0.12, 0.1, first.u])
+    gap = step(3, 0.3, 1.0)  # a gap is no reset: the plant may be moving, so the window fills again
+    assert (gap.u, gap.action_index) == (0.0, -1)
+    assert step(0, 2.0, 0.0).u == expected_u(path, [2.0, 2.0, 0.0])
 
 
 def test_non_finite_measurements_are_refused_and_counted(graph, spin_until):

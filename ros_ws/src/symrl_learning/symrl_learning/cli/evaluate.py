@@ -1,7 +1,7 @@
 """evaluate: a policy file on a plant from a set of initial states.
 
     evaluate POLICY [--plant arm] [--engine pure|ros] [--mode lockstep|realtime]
-             [--duration 10] [--tolerance 0.1] [--refine] [--out DIR]
+             [--duration 10] [--tolerance 0.1] [--reach-within 5] [--start-at-rest] [--refine] [--out DIR]
              [--physics KEY=VALUE ...] [--attach [--namespace NS] [--starts JSON | --free N [--rest-s 5]]]
 
 Engines:
@@ -42,6 +42,7 @@ import numpy as np
 from symrl_learning.io.jsonfile import ArtifactError, write_json_atomic
 from symrl_learning.io.policy_file import check_policy_fits, load_policy
 from symrl_learning.pipeline.evaluation import evaluate_starts, judge
+from symrl_learning.report.paper import is_paper_task
 from symrl_learning.report.plots import plot_runs
 from symrl_learning.report.summary import results_table
 from symrl_plants.specs import parse_physics, spec_of
@@ -61,7 +62,7 @@ class PlantInfo:
 
 def evaluate(policy_path, plant_name=None, engine="pure", mode="lockstep", duration_s=None, tolerance=0.1,
              reach_within_s=5.0, refine=False, out=None, starts=None, attach=False, namespace="", free_runs=0,
-             rest_s=5.0, physics=()):
+             rest_s=5.0, physics=(), start_at_rest=False):
     """(results, rollout, out dir, plant name); see the module's docstring."""
     loaded = load_policy(policy_path)
     plant_name = plant_name or loaded.plant
@@ -90,13 +91,14 @@ def evaluate(policy_path, plant_name=None, engine="pure", mode="lockstep", durat
     out.mkdir(parents=True, exist_ok=True)
     bag = None
     if engine == "pure":
-        results, run = evaluate_starts(plant, loaded.policy, starts, duration_s, tolerance, reach_within_s, refine)
+        results, run = evaluate_starts(plant, loaded.policy, starts, duration_s, tolerance, reach_within_s, refine,
+                                       start_at_rest=start_at_rest)
     else:
         from symrl_learning.nodes.evaluator import run_on_ros  # rclpy only for this engine
 
         run, bag = run_on_ros(loaded, plant.name, plant.ts, starts, n_steps, out, mode=mode, attach=attach,
                               namespace=namespace, free_runs=free_runs, rest_s=rest_s, refine=refine,
-                              physics=list(physics))
+                              physics=list(physics), start_at_rest=start_at_rest)
         if free_runs:  # each free run starts where the plant rested: that sample is its start
             starts = [list(map(float, run.y[i, 0])) for i in range(len(run))]
         results = judge(plant, loaded.policy, starts, run, tolerance, reach_within_s)
@@ -109,7 +111,7 @@ def evaluate(policy_path, plant_name=None, engine="pure", mode="lockstep", durat
     doc = {"policy": loaded.path, "sha256": loaded.sha256, "plant": plant.name, "engine": engine,
            "mode": mode if engine == "ros" and not attach else None, "attach": attach, "namespace": namespace,
            "free_runs": free_runs, "physics": overrides, "duration_s": duration_s, "tolerance": tolerance,
-           "refine": refine, "bag": str(bag) if bag else None, "results": [r.to_dict() for r in results],
+           "refine": refine, "start_at_rest": start_at_rest, "bag": str(bag) if bag else None, "results": [r.to_dict() for r in results],
            "trajectories": [{"y": run.y[i].tolist(), "u": run.u[i].tolist()} for i in range(len(run))]}
     write_json_atomic(out / "results.json", doc)
     return results, run, out, plant.name
@@ -135,6 +137,10 @@ def main(argv=None):
     ap.add_argument("--tolerance", type=float, default=0.1)
     ap.add_argument("--reach-within", type=float, default=5.0)
     ap.add_argument("--refine", action="store_true", help="continuous refinement between actions")
+    ap.add_argument("--start-at-rest", action="store_true",
+                    help="the controller decides from each start's first sample, as if the plant rested there "
+                         "(the starts are at rest; the policy node's start_at_rest) instead of sending the safe "
+                         "input while its window fills")
     ap.add_argument("--out", help="output directory for plots, results.json (and the bag)")
     ap.add_argument("--attach", action="store_true", help="ros engine: use a plant that is already running")
     ap.add_argument("--namespace", default="", help="--attach: the plant's namespace (e.g. /rig)")
@@ -151,12 +157,14 @@ def main(argv=None):
     try:
         results, _, out, plant = evaluate(args.policy, args.plant, args.engine, args.mode, args.duration,
                                           args.tolerance, args.reach_within, args.refine, args.out, args.starts,
-                                          args.attach, args.namespace, args.free, args.rest_s, args.physics)
+                                          args.attach, args.namespace, args.free, args.rest_s, args.physics,
+                                          args.start_at_rest)
     except (ArtifactError, EvaluateError, ValueError, FileExistsError, FileNotFoundError, TimeoutError,
             RuntimeError) as err:
         print(f"evaluate: error: {err}", file=sys.stderr)
         return 2
-    print(results_table(results, plant))
+    loaded = load_policy(args.policy)
+    print(results_table(results, plant, is_paper_task(plant, loaded.policy.reward.spec, loaded.policy.actions)))
     print(f"Plots and results.json in {out}/")
     return 0
 

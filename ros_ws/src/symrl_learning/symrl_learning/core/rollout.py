@@ -84,15 +84,14 @@ def rollout(plant, controller, starts, n_steps: int, plant_delay: int = 0, at_re
     """``controller`` (layout, input_delay, decide(window)) on ``plant`` from each start for n_steps.
 
     at_rest: the window starts full, as if each plant had rested at its start
-    (selection); otherwise it fills from the first samples, as the policy
-    node's does after a reset, and the controller sends its safe input meanwhile.
+    (selection, and a policy node with ``start_at_rest``); otherwise it fills from
+    the first samples, as the policy node's does after a reset by default, and the
+    controller sends its safe input meanwhile.
     """
     x = plant.start(starts)
     s = len(x)
-    window = RegressorWindow(controller.layout, controller.input_delay, batch=s)
+    window = RegressorWindow(controller.layout, controller.input_delay, batch=s, rest_start=at_rest)
     y = plant.output(x)
-    if at_rest:
-        window.at_rest(y)
     ys = np.empty((s, n_steps + 1, y.shape[1]))
     ys[:, 0] = y
     us = np.empty((s, n_steps))

@@ -53,6 +53,7 @@ class SearchSettings:
     method: str = "sngp"  # process model only: the learner (learners/__init__.py)
     degree: int = 2  # the library learners' highest monomial degree
     operon_seconds: float = 60.0  # model.method operon: its time budget per output
+    max_cancellation: float | None = None  # SNGP's bound on cancelling terms (sngp/search.py), none by default
 
 
 @dataclass(frozen=True)
@@ -79,6 +80,8 @@ class LearnConfig:
     check_states: tuple[tuple[float, ...], ...]
     check_duration_s: float
     check_tolerance: float
+    check_reach_within_s: float  # a start counts when it reaches the reference within this and stays
+    check_start_at_rest: bool  # the controller decides from the first sample (core/window.py: rest_start)
     value_domain: dict  # output -> (lo, hi): V-iteration rows have every lag of it inside
     angles: tuple[str, ...]  # periodic outputs (period 2 pi): rewards and evaluation wrap their errors
     model_domain: dict  # output -> (lo, hi): model rows have every lag and the target inside
@@ -109,6 +112,12 @@ class _Section:
     def section(self, key, default=_MISSING) -> "_Section":
         value = self.raw(key, default)
         return _Section({} if value is None else value, f"{self.where}.{key}")
+
+    def bool(self, key, default=_MISSING) -> bool:
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            raise ConfigError(f"{self.where}.{key}: must be true or false, got {value!r}")
+        return value
 
     def int(self, key, minimum=1, default=_MISSING) -> int:
         value = self.raw(key, default)
@@ -165,7 +174,9 @@ def _search(sec: _Section, value_iteration: bool) -> SearchSettings:
     except ValueError as err:
         raise ConfigError(f"{sec.where}.functions: {err}") from None
     common = dict(functions=tuple(funcs), population_size=sec.int("population_size", 10),
-                  max_depth=sec.int("max_depth", 1), n_features=sec.int("n_features", 1), n_runs=sec.int("n_runs", 1))
+                  max_depth=sec.int("max_depth", 1), n_features=sec.int("n_features", 1), n_runs=sec.int("n_runs", 1),
+                  max_cancellation=(None if sec.raw("max_cancellation", None) is None
+                                    else sec.float("max_cancellation", 1.0, math.inf, open_lo=True)))
     if value_iteration:
         return SearchSettings(**common, generations_per_iteration=sec.int("generations_per_iteration", 1),
                               n_iterations=sec.int("n_iterations", 1), gamma=sec.float("gamma", 0.0, 1.0))
@@ -391,6 +402,8 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
         check_states=check.vectors("initial_states", n_states, default=()) if check.doc else (),
         check_duration_s=check.float("duration_s", 0.0, 3600.0, default=5.0, open_lo=True),
         check_tolerance=check.float("tolerance", 0.0, math.inf, default=0.1, open_lo=True),
+        check_reach_within_s=check.float("reach_within_s", 0.0, 3600.0, default=5.0, open_lo=True),
+        check_start_at_rest=check.bool("start_at_rest", default=False),
         value_domain=domain,
         angles=tuple(angles),
         model_domain=model_domain,

@@ -120,14 +120,14 @@ class Evaluator(Node):
 
 def run_on_ros(loaded, plant_name: str, ts: float, starts, n_steps: int, out: Path, *, mode: str = "lockstep",
                attach: bool = False, namespace: str = "", free_runs: int = 0, rest_s: float = 5.0,
-               refine: bool = False, physics=()) -> tuple[Rollout, Path]:
+               refine: bool = False, physics=(), start_at_rest: bool = False) -> tuple[Rollout, Path]:
     """Closed loop over ROS from each start (or ``free_runs`` free runs); the runs and the bag."""
     bag = out / "bag"
     if bag.exists():
         raise FileExistsError(f"{bag} exists; choose another --out")
     ns = ["-r", f"__ns:={namespace}"] if namespace else []
     policy_cmd = [executable("symrl_learning", "policy"),
-                  *ros_args(policy=loaded.path, plant=plant_name, refine=refine), *ns]
+                  *ros_args(policy=loaded.path, plant=plant_name, refine=refine, start_at_rest=start_at_rest), *ns]
     timeout = 60 + n_steps * ts * 3
     with NodeGroup(out / "logs") as group:
         group.start("recorder", [executable("symrl_learning", "recorder"),

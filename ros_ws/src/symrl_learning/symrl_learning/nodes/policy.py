@@ -56,6 +56,8 @@ class PolicyNode(Node):
         self.safe_input = float(self.declare_parameter("safe_input", 0.0).value)
         self.refine = bool(self.declare_parameter("refine", False).value)
         self.exploration = float(self.declare_parameter("exploration", 0.0).value)
+        # After a reset (step 0) the plant is at rest: decide from the first sample (core/window.py).
+        self.start_at_rest = bool(self.declare_parameter("start_at_rest", False).value)
         self.rng = np.random.default_rng(int(self.declare_parameter("exploration_seed", 0).value))
         period = float(self.declare_parameter("diagnostics_period", 1.0).value)
         if not path:
@@ -85,7 +87,7 @@ class PolicyNode(Node):
     def install(self, loaded) -> None:
         check_policy_fits(loaded, self.plant or None)
         self.loaded = loaded
-        self.window = RegressorWindow.for_policy(loaded.policy)
+        self.window = RegressorWindow.for_policy(loaded.policy, rest_start=self.start_at_rest)
         self.get_logger().info(
             f"policy {loaded.path} (sha256 {loaded.sha256[:12]}): outputs {list(loaded.layout.outputs)}, "
             f"{len(loaded.policy.actions)} actions, input delay {loaded.policy.input_delay}, "

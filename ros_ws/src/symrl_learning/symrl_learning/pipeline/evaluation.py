@@ -63,11 +63,15 @@ def judge(plant, policy: GreedyPolicy, starts, run: Rollout, tolerance: float = 
 
 def evaluate_starts(plant, policy: GreedyPolicy, starts, duration_s: float, tolerance: float = 0.1,
                     reach_within_s: float = 5.0, refine: bool = False, safe_u: float = 0.0,
-                    plant_delay: int = 0) -> tuple[list[StartResult], Rollout]:
-    """The pure engine: the policy on the physical dynamics from each start (all at once)."""
+                    plant_delay: int = 0, start_at_rest: bool = False) -> tuple[list[StartResult], Rollout]:
+    """The pure engine: the policy on the physical dynamics from each start (all at once).
+
+    ``start_at_rest``: the controller's window starts full at each start (the starts are at rest), as
+    the policy node's does with its parameter ``start_at_rest``; otherwise it sends the safe input while
+    the window fills from the first samples."""
     n = int(round(duration_s / plant.ts))
     sim = PhysicalPlant(plant)
-    run = rollout(sim, Greedy(policy, safe_u, refine), starts, n, plant_delay=plant_delay)
+    run = rollout(sim, Greedy(policy, safe_u, refine), starts, n, plant_delay=plant_delay, at_rest=start_at_rest)
     spec = spec_of(plant.name)
     baseline = None
     if spec is not None and spec.baseline is not None:

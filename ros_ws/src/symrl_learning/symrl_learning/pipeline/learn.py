@@ -44,7 +44,7 @@ from symrl_learning.pipeline.lags import choose_layout
 from symrl_learning.pipeline.provenance import code_version
 from symrl_learning.pipeline.value_search import run_value_iteration, select, sngp_params
 from symrl_learning.report.expressions import readable
-from symrl_learning.report.paper import PAPER
+from symrl_learning.report.paper import PAPER, is_paper_task
 from symrl_learning.report.plots import plot_reward_histogram, plot_runs
 from symrl_learning.report.progress import fmt_duration, progress_bar
 from symrl_learning.report.summary import learn_summary
@@ -330,7 +330,8 @@ def physical_check(cfg: LearnConfig, loaded: LoadedPolicy, report_dir: Path):
         return None
     plant = spec.simulator()
     results, run = evaluate_starts(plant, loaded.policy, cfg.check_states, cfg.check_duration_s,
-                                   cfg.check_tolerance, plant_delay=cfg.input_delay)
+                                   cfg.check_tolerance, cfg.check_reach_within_s, plant_delay=cfg.input_delay,
+                                   start_at_rest=cfg.check_start_at_rest)
     plot_runs(report_dir / "physical_check.png",
               [(f"x0={np.round(cfg.check_states[i][0], 2)}", run.t, run.y[i], run.u[i])
                for i in range(min(4, len(run)))],
@@ -431,7 +432,7 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None, lag_t
         "value_iteration_rows": int(keep.sum()),
         # Where the time and memory go (not in the artifacts: these differ from run to run).
         "runs": {"model_run_s": model_seconds, "value_iteration_runs": vi_figures},
-        "paper": PAPER.get(cfg.plant),
+        "paper": PAPER.get(cfg.plant) if is_paper_task(cfg.plant, cfg.reward, cfg.actions) else None,
     }
     (partial / "report").mkdir(exist_ok=True)
     summary["physical_check"] = physical_check(cfg, loaded, partial / "report")

@@ -240,7 +240,8 @@ def judge_on_plant(cfg: LearnConfig, policy_path, physics: dict) -> dict | None:
     if spec is None or spec.model is None:
         return None
     results, _ = evaluate_starts(spec.simulator(**physics), load_policy(policy_path).policy, cfg.check_states,
-                                 cfg.check_duration_s, cfg.check_tolerance, plant_delay=cfg.input_delay)
+                                 cfg.check_duration_s, cfg.check_tolerance, cfg.check_reach_within_s,
+                                 plant_delay=cfg.input_delay, start_at_rest=cfg.check_start_at_rest)
     return {"reached": sum(r.reached for r in results), "starts": len(results),
             "median_steady_state_error": float(np.median([r.steady_state_error for r in results]))}
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from symrl_plants.specs import spec_of
+
 # Model validation RMSE (best, median over 30 runs) and the selected V-function's
 # cumulative reward (best, median over all V-functions), per plant.
 PAPER = {
@@ -15,3 +17,18 @@ CLAIM = {
     "arm": "reaches pi/4 (|alpha - pi/4| < 0.1 rad, and stays) within 5 s from all 16 starts",
     "hopper": "keeps hopping (from the default state and from a ground-contact start)",
 }
+
+# The paper's task per plant: the tracked output and its reference (eqs. 12, 15), with the plant's
+# action set (its spec's).
+TASK = {"arm": ("alpha", 0.7853981633974483), "hopper": ("y2", 2.0), "pendulum": ("alpha", 0.7853981633974483)}
+
+
+def is_paper_task(plant: str, reward, actions) -> bool:
+    """Whether a reward (a QuadraticReward) and action set are the paper's task on ``plant``: only then
+    do the paper's figures and claim stand beside ours (a swing-up on the arm is another task)."""
+    task, spec = TASK.get(plant), spec_of(plant)
+    if task is None or spec is None:
+        return False
+    output, reference = task
+    return (reward.output == output and abs(reward.reference - reference) < 1e-9
+            and tuple(float(a) for a in actions) == spec.actions)

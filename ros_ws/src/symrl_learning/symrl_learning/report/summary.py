@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from symrl_learning.report.paper import CLAIM, PAPER
+from symrl_learning.report.paper import CLAIM
 from symrl_learning.report.progress import fmt_duration
 from symrl_learning.report.tables import markdown_table
 
@@ -13,8 +13,9 @@ def _state(x) -> str:
     return str(np.round(x, 3).tolist())
 
 
-def results_table(results, plant_name: str) -> str:
-    """Per-start results (StartResult dicts or objects) and a one-line summary beside the paper's claim."""
+def results_table(results, plant_name: str, paper_task: bool = True) -> str:
+    """Per-start results (StartResult dicts or objects) and a one-line summary, beside the paper's claim
+    where the task is the paper's (report/paper.py: is_paper_task)."""
     rows = [r if isinstance(r, dict) else r.to_dict() for r in results]
     if rows and rows[0].get("baseline_reward") is not None:  # the hopper: keeps hopping, beside eq. (13)
         table = markdown_table(
@@ -28,7 +29,7 @@ def results_table(results, plant_name: str) -> str:
               f"{r['steady_state_error']:.3g}", f"{r['cumulative_reward']:.4g}", "yes" if r["reached"] else "NO"]
              for r in rows])
     ok = sum(r["reached"] for r in rows)
-    claim = f" Paper: {CLAIM[plant_name]}." if plant_name in CLAIM else ""
+    claim = f" Paper: {CLAIM[plant_name]}." if paper_task and plant_name in CLAIM else ""
     return f"{table}\n\nSummary: {ok} of {len(rows)} starts ok.{claim}"
 
 
@@ -47,8 +48,8 @@ def multistep_table(multistep: dict) -> str:
 
 
 def learn_summary(s: dict) -> str:
-    """summary.md of a learn run, from its summary.json; the paper's figures only for the paper's plants."""
-    paper = PAPER.get(s["plant"])
+    """summary.md of a learn run, from its summary.json; the paper's figures only for the paper's tasks."""
+    paper = s.get("paper")
     d = s["data"]
     lines = [f"# {s['name']}: learning summary", "",
              f"Data: {d['rows']} NARX rows ({d['train']} train / {d['validation']} validation) from "
@@ -87,7 +88,8 @@ def learn_summary(s: dict) -> str:
     lines += ["## V-functions (cumulative reward on the symbolic model)", "", sel["definition"], "",
               markdown_table(header, [row]), "", f"Selected: run {sel['run']}, iteration {sel['iteration']}.", ""]
     if s.get("physical_check"):
-        lines += ["## Selected policy on the physical model", "", results_table(s["physical_check"], s["plant"]), ""]
+        lines += ["## Selected policy on the physical model", "", results_table(s["physical_check"], s["plant"], paper is not None),
+                  ""]
     return "\n".join(lines) + "\n"
 
 
