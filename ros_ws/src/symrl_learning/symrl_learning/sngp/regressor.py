@@ -57,6 +57,10 @@ class SNGPRegressor(RegressorMixin, BaseEstimator):
     early_stop_epochs : stop after this many epochs without improvement (None: never).
     tol : relative residual variance under which a feature counts as dependent.
     min_gain : share of the target variance (after the linear terms) a feature must explain.
+    max_cancellation : None (default), or a bound on how far the terms may cancel
+        (``search.cancellation``): past it, the top layer is the least-penalty ridge fit that stays
+        under it, so the model does not amplify an error in its inputs that much (1e3:
+        ``search.MAX_CANCELLATION``).
     random_state : int, RandomState or None (drawn at fit time; ``seed_`` records the seed used).
     warm_start : a later ``fit`` continues from the population of the last one.
     variable_names : names of the input columns in the expression's ``variables_``
@@ -73,8 +77,8 @@ class SNGPRegressor(RegressorMixin, BaseEstimator):
                  n_features=_D.n_features, n_head=_D.n_head, n_constants=_D.n_constants,
                  n_transformed=_D.n_transformed, function_set=_D.function_set, linear_terms=_D.linear_terms,
                  const_sigma=_D.const_sigma, ltv_iterations=_D.ltv_iterations,
-                 early_stop_epochs=_D.early_stop_epochs, tol=_D.tol, min_gain=_D.min_gain, random_state=None,
-                 warm_start=False, variable_names=None):
+                 early_stop_epochs=_D.early_stop_epochs, tol=_D.tol, min_gain=_D.min_gain,
+                 max_cancellation=_D.max_cancellation, random_state=None, warm_start=False, variable_names=None):
         self.population_size = population_size
         self.n_generations = n_generations
         self.epoch_length = epoch_length
@@ -91,6 +95,7 @@ class SNGPRegressor(RegressorMixin, BaseEstimator):
         self.early_stop_epochs = early_stop_epochs
         self.tol = tol
         self.min_gain = min_gain
+        self.max_cancellation = max_cancellation
         self.random_state = random_state
         self.warm_start = warm_start
         self.variable_names = variable_names

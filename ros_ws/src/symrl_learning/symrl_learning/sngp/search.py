@@ -29,6 +29,12 @@ from .model import SymbolicExpression
 from .population import Layout, Population
 
 ABSURD_RATIO = 1e8  # a feature contributing this many times the target's spread is absurd
+# A bound for Search.max_cancellation: terms whose spreads add up to this many times the spread of
+# what they predict together cancel, and an error in one of them (the closed loop leaving the data)
+# comes out amplified about that much. The arm's lags (1.88 alpha[k] - 0.88 alpha[k-1]) cancel about
+# 3-fold; the near-collinear pairs seen (+-2.76e4 on two lags) some 1e4-fold. Not the default: the
+# hopper's accurate foot model cancels 1e5-fold (README, "The condition of a model").
+MAX_CANCELLATION = 1e3
 
 
 @dataclass(frozen=True)
@@ -51,6 +57,7 @@ class Search:
     early_stop_epochs: int | None = None
     tol: float = 1e-10
     min_gain: float = 1e-12
+    max_cancellation: float | None = None
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
@@ -114,7 +121,7 @@ class Search:
             if not isinstance(node, Const) and node not in seen:
                 seen.add(node)
                 nodes.append(node)
-        return _least_squares(nodes, n_linear, X, y, w, tuple(names))
+        return _least_squares(nodes, n_linear, X, y, w, tuple(names), self.max_cancellation)
 
 
 def weighted_rmse(model: SymbolicExpression, X, y, w) -> float:
@@ -123,8 +130,9 @@ def weighted_rmse(model: SymbolicExpression, X, y, w) -> float:
     return float(math.sqrt(float(w @ (resid * resid))))
 
 
-def _least_squares(nodes, n_linear, X, y, w, names) -> SymbolicExpression:
-    """Weighted least squares of y on [1, features], dropping unusable evolved features."""
+def _least_squares(nodes, n_linear, X, y, w, names, max_cancellation: float | None = None) -> SymbolicExpression:
+    """Weighted least squares of y on [1, features], dropping unusable evolved features; where the terms
+    cancel more than ``max_cancellation``-fold (``cancellation``), the least-penalty ridge fit that does not."""
     nodes = list(nodes)
     sw = np.sqrt(w)
     ys = sw * y
@@ -150,4 +158,49 @@ def _least_squares(nodes, n_linear, X, y, w, names) -> SymbolicExpression:
     if not np.all(np.isfinite(beta)):
         beta = np.zeros_like(beta)
         beta[0] = float(w @ y)
+    elif max_cancellation is not None and nodes and cancellation(beta[1:], cols[1:], w) > max_cancellation:
+        beta = _bounded_ridge(cols[1:], y, w, max_cancellation)
     return SymbolicExpression(tuple(nodes), tuple(float(b) for b in beta[1:]), float(beta[0]), names)
+
+
+def cancellation(coef, cols, w) -> float:
+    """sum_i |c_i| spread(f_i) / spread(sum_i c_i f_i): how many times the terms' own spreads exceed
+    their net effect's (1 for one term; inf when they cancel exactly on the rows)."""
+    total = sum(np.asarray(c) * col for c, col in zip(coef, cols))
+    own = sum(abs(float(c)) * _spread(col, w) for c, col in zip(coef, cols))
+    net = _spread(total, w)
+    return own / net if net > 0 else (math.inf if own > 0 else 1.0)
+
+
+def _spread(v, w) -> float:
+    """The weighted standard deviation of v (w sums to 1)."""
+    return math.sqrt(max(float(w @ (v - w @ v) ** 2), 0.0))
+
+
+def _bounded_ridge(cols, y, w, bound: float) -> np.ndarray:
+    """[intercept, coefficients] of the ridge fit with the least penalty whose terms cancel at most
+    ``bound``-fold. On centred, unit-spread columns ridge shrinks the directions of small singular value,
+    which is where coefficients cancel; the penalty is found by bisection on its logarithm."""
+    sw = np.sqrt(w)
+    means = [float(w @ c) for c in cols]
+    scale = [_spread(c, w) or 1.0 for c in cols]
+    Z = np.column_stack([sw * (c - m) / s for c, m, s in zip(cols, means, scale)])
+    y_mean = float(w @ y)
+    U, sv, Vt = np.linalg.svd(Z, full_matrices=False)
+    uy = U.T @ (sw * (y - y_mean))
+
+    def fit(lam):
+        b = (Vt.T @ (sv / (sv**2 + lam) * uy)) / np.array(scale)
+        return np.concatenate([[y_mean - float(np.dot(b, means))], b])
+
+    lo, hi = -16.0, 2.0  # log10 of the penalty, relative to the largest singular value squared
+    top = float(sv[0] ** 2) if len(sv) else 1.0
+    beta = fit(top * 10**hi)
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        trial = fit(top * 10**mid)
+        if cancellation(trial[1:], cols, w) <= bound:
+            hi, beta = mid, trial
+        else:
+            lo = mid
+    return beta
