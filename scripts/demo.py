@@ -7,6 +7,9 @@
   scripts/demo.sh --online [--from DIR]
                                     then learning while controlling an arm with 20 % more
                                     mass, from the nominal policy (this run's, or DIR's)
+  scripts/demo.sh --task swingup    the swing-up instead: [-3, 3] V, too weak to lift the arm
+                                    straight up, to the upright (learn_arm_swingup.yaml), with
+                                    the optimum of the task (dynamic programming) beside it
 
 1. starts plant_sim (arm, lockstep), the excitation node with the paper's arm
    protocol and a recorder, as processes; waits for the protocol to finish;
@@ -14,7 +17,8 @@
 3. learns the model and the V-function from it (OUT/learn);
 4. controls plant_sim with the policy node from the 16 initial states, over
    ROS in lockstep, with a recorder capturing the run (OUT/evaluate);
-5. prints the result table beside the paper's figures;
+5. prints the result table beside the paper's figures (--task swingup: beside the
+   optimal return, from dynamic programming on the arm's true state, core/optimal.py);
 6. with --online: plant_sim (realtime, m +20 %, reset to a paper start every
    5 s) under the nominal policy with 10 % exploration, and the online learner
    beside them (OUT/online): per batch, samples so far, held-out one-step
@@ -40,11 +44,12 @@ from ament_index_python.packages import get_package_share_directory
 from symrl_common.processes import NodeDied, NodeGroup, executable, ros_args
 from symrl_learning.cli.collect import collect
 from symrl_learning.cli.evaluate import evaluate
+from symrl_learning.core.optimal import GridOptimum
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.pipeline.learn import learn
 from symrl_learning.report.summary import learn_summary, results_table
 from symrl_learning.report.tables import markdown_table
-from symrl_plants.specs import ARM
+from symrl_plants.specs import ARM, make_plant
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -55,8 +60,10 @@ def say(msg: str) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--task", choices=sorted(TASKS), default="paper",
+                    help="paper: the arm to pi/4 (default); swingup: [-3, 3] V to the upright")
     ap.add_argument("--paper", action="store_true", help="the paper's settings instead of the default preset")
-    ap.add_argument("--preset", default="demo", help="a preset of config/learn_arm.yaml (default: demo)")
+    ap.add_argument("--preset", default="demo", help="a preset of the task's learn config (default: demo)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the excitation and the learner")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--out", help="output directory (default runs/arm-<time>)")
@@ -66,6 +73,9 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.earlier and not args.online:
         ap.error("--from needs --online")
+    if args.online and args.task != "paper":
+        ap.error("--online is the paper task's (the nominal arm to pi/4, then a heavier arm)")
+    protocol, config, protocol_name = TASKS[args.task]
     out = Path(args.out or ROOT / "runs" / time.strftime("arm-%Y%m%d-%H%M%S")).resolve()
     if out.exists():
         print(f"demo: {out} exists; choose another --out", file=sys.stderr)
@@ -82,17 +92,20 @@ def main(argv=None) -> int:
             print("\ndemo: interrupted; every node was stopped", file=sys.stderr)
             return 130
     try:
-        say("1-2. collecting data: plant_sim (arm, lockstep) + excitation (paper protocol) + recorder")
-        bag = collect(out, "arm", share / "protocol_arm.yaml", "arm_paper", args.seed)
+        say(f"1-2. collecting data: plant_sim (arm, lockstep) + excitation ({protocol}) + recorder")
+        bag = collect(out, "arm", share / protocol, protocol_name, args.seed)
         say(f"bag written: {bag}")
         say(f"3. learning ({'paper settings' if preset is None else 'preset ' + preset})")
-        cfg = load_config(share / "learn_arm.yaml", preset)
+        cfg = load_config(share / config, preset)
         from dataclasses import replace
 
         summary = learn([bag], replace(cfg, seed=args.seed), out / "learn", args.jobs)
         say("4. controlling plant_sim with the policy node from the 16 initial states (ROS, lockstep)")
         results, _, eval_dir, plant = evaluate(out / "learn" / "policy.json", "arm", engine="ros",
-                                               mode="lockstep", duration_s=10.0, out=out / "evaluate")
+                                               mode="lockstep", duration_s=10.0, out=out / "evaluate",
+                                               tolerance=cfg.check_tolerance,
+                                               reach_within_s=cfg.check_reach_within_s,
+                                               start_at_rest=cfg.check_start_at_rest)
     except KeyboardInterrupt:
         print("\ndemo: interrupted; every node was stopped", file=sys.stderr)
         return 130
@@ -102,7 +115,9 @@ def main(argv=None) -> int:
     say("5. results")
     print(learn_summary(summary))
     print("## Closed loop over ROS (plant_sim + policy node, lockstep), 10 s per start\n")
-    print(results_table(results, plant))
+    print(results_table(results, plant, paper_task=args.task == "paper"))
+    if args.task == "swingup":
+        print(optimum_line(cfg, results))
     print(f"\nbag: {bag}\nartifacts: {out / 'learn'}/model.json, policy.json\n"
           f"learning report: {out / 'learn' / 'report'}/summary.md and *.png\n"
           f"closed-loop plots and bag: {eval_dir}/\n"
@@ -116,8 +131,22 @@ def main(argv=None) -> int:
     return 0
 
 
+# task: (protocol, learn config, protocol name)
+TASKS = {"paper": ("protocol_arm.yaml", "learn_arm.yaml", "arm_paper"),
+         "swingup": ("protocol_arm_swingup.yaml", "learn_arm_swingup.yaml", "arm_swingup")}
 HEAVIER = "m=0.066"  # the arm's mass 0.055 kg, +20 %
 BATCH, BATCHES = 101, 6  # a batch: one 5 s episode; 606 closed-loop samples in all
+
+
+def optimum_line(cfg, results) -> str:
+    """The policy's mean return beside the task's optimum (DP on the arm's true state, same starts, and the
+    controller's first inputs safe where it waits for its window: core/optimal.py)."""
+    optimum = GridOptimum(make_plant("arm"), cfg.reward, cfg.actions, int(round(10.0 / ARM.ts)))
+    wait = 0 if cfg.check_start_at_rest else max(cfg.layout.ny, cfg.layout.nu) - 1 + cfg.input_delay
+    best = optimum.runs([r.initial_state for r in results], wait).mean_return
+    mean = sum(r.cumulative_reward for r in results) / len(results)
+    return (f"\nmean return {mean:.2f}; the optimum (dynamic programming on the arm's true state, the same "
+            f"actions and reward) {best:.2f}: {mean / best:.2f}x it")
 
 
 def online(out: Path, policy: Path, bag: Path, share: Path, physics: str, t0: float) -> int:

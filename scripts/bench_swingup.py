@@ -1,0 +1,116 @@
+#!/usr/bin/env python3
+"""The arm's swing-up (issue: swing-up), measured against its optimum: [-3, 3] V, which cannot lift the arm
+straight up, to the upright alpha = pi, the angle wrapped.
+
+  source scripts/env.sh
+  python scripts/bench_swingup.py --out /tmp/swingup [--seeds 0 1 2] [--preset demo] [--jobs 2]
+
+Per seed: the swing-up protocol recorded over ROS (plant_sim, excitation, recorder in lockstep;
+config/protocol_arm_swingup.yaml), learn (config/learn_arm_swingup.yaml), and the selected policy on the
+physical model from the 16 paper starts for 10 s (reach the upright within 10 s and stay within 0.1 rad
+to the end: the config's physical_check).
+Beside it, the optimum of the same task: dynamic programming on a grid of the arm's true state (angle,
+velocity) with the same actions and reward (core/optimal.py), its greedy policy run on the exact plant.
+No learner can beat that return; symrl's mean return is printed as a ratio to it.
+
+The swing-up config has physical_check.start_at_rest: the starts are at rest, so the controller decides
+from the first sample (the policy node's start_at_rest). A config without it sends the safe input while the
+regressor window fills (one sample on the arm); the optimum is then computed under the same rule, as that
+one step alone costs the arm's swing-up about a quarter of its optimal return (-29.0 against -23.0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from ament_index_python.packages import get_package_share_directory
+
+from symrl_learning.cli.collect import collect, episode_samples
+from symrl_learning.core.optimal import Grid, GridOptimum
+from symrl_learning.io.excitation_protocol import load_protocol
+from symrl_learning.io.learn_config import load_config
+from symrl_learning.io.policy_file import load_policy
+from symrl_learning.pipeline.evaluation import evaluate_starts
+from symrl_learning.pipeline.learn import learn
+from symrl_learning.report.tables import markdown_table
+from symrl_plants.specs import ARM, make_plant
+
+DURATION_S = 10.0
+TARGET_RATIO, TARGET_SAMPLES = 1.25, 2000
+
+
+def grid_of(text: str) -> Grid:
+    try:
+        a, v = (int(p) for p in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--grid: {text!r} is not ANGLESxVELOCITIES (e.g. 360x241)") from None
+    return Grid(a, v)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", required=True, type=Path)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--preset", default="demo", help="a preset of learn_arm_swingup.yaml; 'paper' for none")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--grid", type=grid_of, default=Grid(), help="the DP grid, ANGLESxVELOCITIES (360x241)")
+    args = ap.parse_args()
+    if args.out.exists():
+        print(f"bench_swingup: {args.out} exists; choose another --out", file=sys.stderr)
+        return 2
+    share = Path(get_package_share_directory("symrl_learning")) / "config"
+    cfg = load_config(share / "learn_arm_swingup.yaml", None if args.preset == "paper" else args.preset)
+    plant = make_plant("arm")
+    n = int(round(DURATION_S / plant.ts))
+    t0 = time.perf_counter()
+    optimum = GridOptimum(plant, cfg.reward, cfg.actions, n, args.grid)
+    wait = 0 if cfg.check_start_at_rest else max(cfg.layout.ny, cfg.layout.nu) - 1 + cfg.input_delay
+    best = optimum.runs(ARM.starts, wait)
+    print(f"optimum (DP on a {args.grid.n_angle} x {args.grid.n_velocity} grid of angle x velocity, "
+          f"{time.perf_counter() - t0:.1f} s): mean return {best.mean_return:.2f} over {n} steps "
+          f"(the grid's own estimate {np.mean(best.bound):.2f})"
+          + (f", with the first {wait} input(s) the safe one as the controller's are" if wait else ""), flush=True)
+    rows, per_seed = [], {}
+    for seed in args.seeds:
+        out = args.out / f"seed{seed}"
+        t0 = time.perf_counter()
+        protocol = share / "protocol_arm_swingup.yaml"
+        bag = collect(out, "arm", protocol, "arm_swingup", seed)
+        learn([bag], replace(cfg, seed=seed), out / "learn", args.jobs)
+        results, _ = evaluate_starts(plant, load_policy(out / "learn" / "policy.json").policy, ARM.starts,
+                                     DURATION_S, cfg.check_tolerance, cfg.check_reach_within_s,
+                                     start_at_rest=cfg.check_start_at_rest)
+        returns = np.array([r.cumulative_reward for r in results])
+        per_seed[seed] = returns
+        reached = sum(r.reached for r in results)
+        samples = sum(int(k) for k in episode_samples(load_protocol(protocol, seed)).split(","))  # all recorded
+        ratio = returns.mean() / best.mean_return
+        slowest = max(math.inf if r.settle_time is None else r.settle_time for r in results)
+        rows.append([seed, f"{reached} of 16", f"{slowest:.2f}", f"{returns.mean():.2f}", f"{ratio:.2f}", samples,
+                     f"{time.perf_counter() - t0:.0f}"])
+        print(f"seed {seed}: {reached} of 16 reached, mean return {returns.mean():.2f} "
+              f"({ratio:.2f}x the optimum), {samples} samples", flush=True)
+    print("\n## Per start: return over 10 s (the optimum, then each seed)\n")
+    print(markdown_table(["start [rad]", "optimum"] + [f"seed {s}" for s in args.seeds],
+                         [[f"{x[0]:.3f}", f"{best.returns[i]:.2f}"] + [f"{per_seed[s][i]:.2f}" for s in args.seeds]
+                          for i, x in enumerate(ARM.starts)]))
+    print("\n## Seeds\n")
+    print(markdown_table(["seed", "reached", "slowest [s]", "mean return", "ratio to optimum", "samples",
+                          "wall [s]"], rows))
+    ratios = [per_seed[s].mean() / best.mean_return for s in args.seeds]
+    reached = [int(r[1].split()[0]) for r in rows]
+    samples = max(r[5] for r in rows)
+    print(f"\nreached: median {np.median(reached):g} of 16, worst {min(reached)} (target 16 of 16)")
+    print(f"return: median {np.median(ratios):.2f}x the optimum, worst {max(ratios):.2f}x (target <= {TARGET_RATIO}x)")
+    print(f"data: {samples} samples (target <= {TARGET_SAMPLES})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
