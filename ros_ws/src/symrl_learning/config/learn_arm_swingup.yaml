@@ -27,6 +27,11 @@ value:
   n_runs: 30
   n_iterations: 200
   gamma: 0.99
+  # V-functions whose terms cancel more than 1000-fold are refitted by the least ridge that brings them
+  # under (sngp/search.py): such a V extrapolates wildly where the data are thin, near the upright. Measured
+  # (demo preset, seeds 0-2): 16, 16, 16 of 16 starts at 1.09x, 1.04x, 1.15x the optimum's return with it;
+  # 16, 14, 15 at 1.11x, 1.77x, 1.07x without.
+  max_cancellation: 1000
 actions: [-3, -2, -1, 0, 1, 2, 3]
 reward: {type: quadratic_tracking, output: alpha, reference: 3.141592653589793}
 selection:
