@@ -18,6 +18,15 @@ minute sooner.
 The bag is recorded in lockstep and learning is deterministic, so the outcome
 here is fixed by the code: the test fails when a change to the pipeline breaks
 the controller (or moves the numerics: then re-measure, and say so).
+
+Measured 2026-12-18 on an AMD EPYC (Zen 2; OpenBLAS on its Haswell kernel):
+the numerics moved with the machine. The same code as the runs above (commit
+230d8f5) fits y1 2.981e-6 and y2 6.72e-5 here, not 3.0e-6 and 6.5e-6; with 8
+and 16 model runs, y2 5.4e-5 and 2.2e-5. With that foot model, value iteration
+takes about 190 s a run, and the policy keeps hopping from neither start, so
+this test fails on such a machine. The search, an evolutionary one steered by
+the last bits of its errors, takes another path when the floating-point kernels
+of numpy and OpenBLAS differ by CPU.
 """
 
 import json

@@ -33,7 +33,7 @@ ABSURD_RATIO = 1e8  # a feature contributing this many times the target's spread
 # what they predict together cancel, and an error in one of them (the closed loop leaving the data)
 # comes out amplified about that much. The arm's lags (1.88 alpha[k] - 0.88 alpha[k-1]) cancel about
 # 3-fold; the near-collinear pairs seen (+-2.76e4 on two lags) some 1e4-fold. Not the default: the
-# hopper's accurate foot model cancels 1e5-fold (README, "The condition of a model").
+# paper's models came out worse with it (README, "The condition of a model").
 MAX_CANCELLATION = 1e3
 
 
