@@ -32,8 +32,8 @@ ABSURD_RATIO = 1e8  # a feature contributing this many times the target's spread
 # A bound for Search.max_cancellation: terms whose spreads add up to this many times the spread of
 # what they predict together cancel, and an error in one of them (the closed loop leaving the data)
 # comes out amplified about that much. The arm's lags (1.88 alpha[k] - 0.88 alpha[k-1]) cancel about
-# 3-fold; the near-collinear pairs seen (+-2.76e4 on two lags) some 1e4-fold. Not the default: the
-# paper's models came out worse with it (README, "The condition of a model").
+# 3-fold; the near-collinear pairs seen (+-2.76e4 on two lags) some 1e4-fold. Not the default, so
+# the paper's figures stay as measured (README, "The condition of a model", measures it on them).
 MAX_CANCELLATION = 1e3
 
 
