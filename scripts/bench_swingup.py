@@ -33,6 +33,7 @@ from ament_index_python.packages import get_package_share_directory
 
 from symrl_learning.cli.collect import collect, episode_samples
 from symrl_learning.core.optimal import Grid, GridOptimum
+from symrl_learning.core.window import RegressorWindow
 from symrl_learning.io.excitation_protocol import load_protocol
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.io.policy_file import load_policy
@@ -70,17 +71,17 @@ def main() -> int:
     n = int(round(DURATION_S / plant.ts))
     t0 = time.perf_counter()
     optimum = GridOptimum(plant, cfg.reward, cfg.actions, n, args.grid)
-    wait = 0 if cfg.check_start_at_rest else max(cfg.layout.ny, cfg.layout.nu) - 1 + cfg.input_delay
+    wait = RegressorWindow.warmup(cfg.layout, cfg.input_delay, cfg.check_start_at_rest)
     best = optimum.runs(ARM.starts, wait)
     print(f"optimum (DP on a {args.grid.n_angle} x {args.grid.n_velocity} grid of angle x velocity, "
           f"{time.perf_counter() - t0:.1f} s): mean return {best.mean_return:.2f} over {n} steps "
           f"(the grid's own estimate {np.mean(best.bound):.2f})"
           + (f", with the first {wait} input(s) the safe one as the controller's are" if wait else ""), flush=True)
+    protocol = share / "protocol_arm_swingup.yaml"
     rows, per_seed = [], {}
     for seed in args.seeds:
         out = args.out / f"seed{seed}"
         t0 = time.perf_counter()
-        protocol = share / "protocol_arm_swingup.yaml"
         bag = collect(out, "arm", protocol, "arm_swingup", seed)
         learn([bag], replace(cfg, seed=seed), out / "learn", args.jobs)
         results, _ = evaluate_starts(plant, load_policy(out / "learn" / "policy.json").policy, ARM.starts,

@@ -45,6 +45,7 @@ from symrl_common.processes import NodeDied, NodeGroup, executable, ros_args
 from symrl_learning.cli.collect import collect
 from symrl_learning.cli.evaluate import evaluate
 from symrl_learning.core.optimal import GridOptimum
+from symrl_learning.core.window import RegressorWindow
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.pipeline.learn import learn
 from symrl_learning.report.summary import learn_summary, results_table
@@ -142,7 +143,7 @@ def optimum_line(cfg, results) -> str:
     """The policy's mean return beside the task's optimum (DP on the arm's true state, same starts, and the
     controller's first inputs safe where it waits for its window: core/optimal.py)."""
     optimum = GridOptimum(make_plant("arm"), cfg.reward, cfg.actions, int(round(10.0 / ARM.ts)))
-    wait = 0 if cfg.check_start_at_rest else max(cfg.layout.ny, cfg.layout.nu) - 1 + cfg.input_delay
+    wait = RegressorWindow.warmup(cfg.layout, cfg.input_delay, cfg.check_start_at_rest)
     best = optimum.runs([r.initial_state for r in results], wait).mean_return
     mean = sum(r.cumulative_reward for r in results) / len(results)
     return (f"\nmean return {mean:.2f}; the optimum (dynamic programming on the arm's true state, the same "

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from symrl_learning.core.optimal import Grid, GridOptimum, optimal_runs, vector_step
+from symrl_learning.core.optimal import Grid, GridOptimum, vector_step
 from symrl_learning.core.reward import QuadraticReward, Term, wrap
 from symrl_plants.specs import ARM, make_plant
 
@@ -43,8 +43,8 @@ def test_a_reward_the_state_cannot_give_is_refused():
     diff = QuadraticReward((Term("error", 1.0, "alpha", math.pi), Term("difference", 1.0, "alpha")), "current",
                            ("alpha",))
     with pytest.raises(ValueError, match="difference term"):
-        optimal_runs(make_plant("arm"), diff, WEAK, ARM.starts, 10, Grid(8, 5))
+        GridOptimum(make_plant("arm"), diff, WEAK, 10, Grid(8, 5))
     with pytest.raises(ValueError, match="must wrap it"):
-        optimal_runs(make_plant("arm"), QuadraticReward(SWINGUP.terms), WEAK, ARM.starts, 10, Grid(8, 5))
+        GridOptimum(make_plant("arm"), QuadraticReward(SWINGUP.terms), WEAK, 10, Grid(8, 5))
     with pytest.raises(ValueError, match="state \\(angle, velocity\\)"):
-        optimal_runs(make_plant("hopper"), SWINGUP, WEAK, [(1.2, 0, 0.2, 0)], 10, Grid(8, 5))
+        GridOptimum(make_plant("hopper"), SWINGUP, WEAK, 10, Grid(8, 5))

@@ -180,9 +180,3 @@ class GridOptimum:
             xs.append(x.T.copy())
             us.append(u)
         return OptimalRuns(total, bound, np.stack(xs, axis=1), np.stack(us, axis=1))
-
-
-def optimal_runs(plant, reward: QuadraticReward, actions, starts, n_steps: int, grid: Grid = Grid(),
-                 wait: int = 0) -> OptimalRuns:
-    """Finite-horizon DP on ``grid``, then its greedy policy from each start on the exact plant (GridOptimum)."""
-    return GridOptimum(plant, reward, actions, n_steps, grid).runs(starts, wait)

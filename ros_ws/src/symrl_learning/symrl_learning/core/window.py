@@ -49,6 +49,11 @@ class RegressorWindow:
         cols = [i for i in range(n_out) for _ in range(layout.ny)] + [n_out] * (layout.nu - 1)
         self._rows, self._cols = np.array(rows, dtype=np.intp), np.array(cols, dtype=np.intp)
 
+    @staticmethod
+    def warmup(layout: NarxLayout, input_delay: int = 0, rest_start: bool = False) -> int:
+        """Samples after a reset for which a controller on this window sends its safe input."""
+        return 0 if rest_start else max(layout.ny, layout.nu) - 1 + int(input_delay)
+
     @classmethod
     def for_policy(cls, policy, batch: int = 1, rest_start: bool = False) -> "RegressorWindow":
         """The window a GreedyPolicy acts on: its layout and its input delay."""
