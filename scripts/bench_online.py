@@ -186,15 +186,23 @@ def main() -> int:
             if ok:
                 current = fig["candidate"]
             reached, sse = judge(plant, cfg, current)
+            # A refused candidate judged too: what the acceptance rule kept out (or should have let in).
+            cand_reached, cand_sse = (reached, sse) if ok else judge(plant, cfg, fig["candidate"])
             row = {"batch": b, "samples": samples, "swapped": ok, "why": why, "reached": reached, "sse": sse,
+                   "candidate_reached": cand_reached, "candidate_sse": cand_sse,
                    "relearn_s": wall, **{k: fig.get(k) for k in ("candidate_reward", "current_reward",
                                                                   "candidate_rmse_held_out", "current_rmse_held_out",
+                                                                  "candidate_reward_on_current",
+                                                                  "current_reward_on_current",
                                                                   "model_start")}}
             curve.append(row)
             print(f"batch {b}: {samples} samples, held-out error {fig['candidate_rmse_held_out']:.3g} "
                   f"(current {fig['current_rmse_held_out']:.3g}), candidate reward {fig['candidate_reward']:.4g} "
-                  f"(current {fig['current_reward']:.4g}): {'SWAPPED' if ok else 'kept'}; "
-                  f"{reached}/16 starts, median steady-state error {sse:.3f} rad; relearn {wall:.0f} s", flush=True)
+                  f"(current {fig['current_reward']:.4g}; on the current model {fig['candidate_reward_on_current']:.4g} "
+                  f"against {fig['current_reward_on_current']:.4g}): {'SWAPPED' if ok else 'kept'}; "
+                  f"{reached}/16 starts, median steady-state error {sse:.3f} rad"
+                  + ("" if ok else f" (the candidate: {cand_reached}/16, {cand_sse:.3f} rad; {why})")
+                  + f"; relearn {wall:.0f} s", flush=True)
     first = next((r for r in curve if r["reached"] == 16), None)
     print(f"16/16 after {first['samples']} samples{' in all (the excitation included)' if args.from_nothing else ' of closed loop'}"
           if first else

@@ -1,32 +1,30 @@
 """The hopper end to end: record the paper's protocol over ROS, learn, and the policy node must keep it hopping.
 
 plant_sim (hopper, lockstep), the excitation node and a recorder make the bag
-(15 000 samples); ``learn`` at the hopper's ``small`` preset with seed 0; then
+(15 000 samples); ``learn`` at the hopper's ``story`` preset with seed 0; then
 the policy node drives plant_sim over ROS in lockstep from the paper's two
 starts (the default state and a ground contact) for 10 s each.
 
-What this pins, and why it is a pin and not a statistic: measured on this
-machine, the ``small`` preset with 8 model runs and 8 value-iteration runs of
-30 iterations (about 2.5 minutes) kept the hopper hopping from both starts for
-seed 0 (peak foot height in the last seconds 0.068 m against the 0.05 m
-threshold), from the default start only for seed 2, and from neither for seeds
-1 and 3 and for seed 0 on another recording; the paper's own settings (30 + 30
-runs, 100 iterations, about 25 minutes) are what makes the hopper reliable.
-Seed 0's best model runs were runs 2 (y1) and 3 (y2), and runs are seeded by
-their index, so the preset now fits 4 model runs: the same model and policy, a
-minute sooner.
-The bag is recorded in lockstep and learning is deterministic, so the outcome
-here is fixed by the code: the test fails when a change to the pipeline breaks
-the controller (or moves the numerics: then re-measure, and say so).
+Why the ``story`` preset and not the paper's learner on a small budget. Until
+2026-12-18 the story learnt with the ``small`` preset (SNGP, 4 model runs, 8
+value-iteration runs of 30 iterations) and pinned seed 0, the one seed of four
+that kept the hopper hopping from both starts. An evolutionary search is
+steered by the last bits of its errors, so that pin held only on the CPU it was
+measured on: on an AMD EPYC (Zen 2, OpenBLAS on its Haswell kernel) the same
+code fitted the foot 10x worse (y2 6.7e-5 against 6.5e-6), the policy hopped
+from neither start, and the story ran 14 minutes.
 
-Measured 2026-12-18 on an AMD EPYC (Zen 2; OpenBLAS on its Haswell kernel):
-the numerics moved with the machine. The same code as the runs above (commit
-230d8f5) fits y1 2.981e-6 and y2 6.72e-5 here, not 3.0e-6 and 6.5e-6; with 8
-and 16 model runs, y2 5.4e-5 and 2.2e-5. With that foot model, value iteration
-takes about 190 s a run, and the policy keeps hopping from neither start, so
-this test fails on such a machine. The search, an evolutionary one steered by
-the last bits of its errors, takes another path when the floating-point kernels
-of numpy and OpenBLAS differ by CPU.
+The ``story`` preset fits the process model by least squares (degree 3, the
+foot's floor as a clip, ny 2 and nu 2: the contact preset's choices, README
+"Outputs with a bound"), a fit with no search in it, so the model does not
+depend on the CPU beyond rounding (here y1 1.66e-9, y2 6.69e-8). Value iteration is still SNGP, 8 runs of
+100 iterations, and selection scores both of the paper's starts. Measured on
+the EPYC on 2026-12-18, on the story's bag, seeds 0 to 5: every seed kept the
+hopper hopping from both starts (learn 178-185 s each; this test, 228 s in
+all). With 4 runs, seeds 0, 2 and 3 of 0 to 3 did; seed 1 stuck on the ground
+start (full thrust held, the body sinking onto the spring), which is why 8.
+The outcome is still fixed by the code and the CPU (lockstep bag, seeded
+learner); what changed is that it no longer hangs on one lucky seed.
 """
 
 import json
@@ -40,8 +38,8 @@ from symrl_common.processes import executable
 from symrl_learning.io.bags import read_measurements
 from symrl_plants.specs import HOPPER
 
-# The story's fixture records 15000 lockstep samples and learns at the small preset: 150 s on a quiet
-# machine, 297 s on 2026-12-17 (a noisy one); the suite's 300 s per test is too tight for it.
+# The story's fixture records 15000 lockstep samples and learns at the story preset: about 230 s on a quiet
+# machine; the suite's 300 s per test is too tight for it.
 pytestmark = pytest.mark.timeout(900)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,7 +53,7 @@ def hopper_story(ros_domain_module, tmp_path_factory):
 
     out = tmp_path_factory.mktemp("hopper")
     bag = collect(out, "hopper", CONFIG / "protocol_hopper.yaml", "hopper_paper", seed=0)
-    res = subprocess.run([executable("symrl_learning", "learn"), str(bag), "--config", str(CONFIG / "learn_hopper.yaml"), "--preset", "small",
+    res = subprocess.run([executable("symrl_learning", "learn"), str(bag), "--config", str(CONFIG / "learn_hopper.yaml"), "--preset", "story",
                           "--seed", "0", "--jobs", "2", "--out", str(out / "learn")],
                          capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]

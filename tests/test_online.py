@@ -162,6 +162,14 @@ def test_the_acceptance_rule():
     for bad in (dict(better, candidate_reward=float("nan")), dict(better, candidate_rmse_held_out=float("inf")),
                 dict(better, candidate_reward=None)):
         assert not accept(bad)[0]
+    # The second opinion, on the current model: a little worse passes (the plant moved), a policy that
+    # only its own model trusts does not (measured: -2.3e8 against -46), nor one that fails there (null).
+    assert accept(dict(better, candidate_reward_on_current=-70.0, current_reward_on_current=-46.0))[0]
+    for wild in (-2.3e8, -461.0, None, float("-inf")):
+        ok, why = accept(dict(better, candidate_reward_on_current=wild, current_reward_on_current=-46.0))
+        assert not ok and "on the current model" in why, (wild, why)
+    assert accept(dict(better, candidate_reward_on_current=-459.0, current_reward_on_current=-46.0))[0]
+    assert accept(dict(better, candidate_reward_on_current=-1e9, current_reward_on_current=None))[0]  # no opinion
 
 
 def test_bad_parameters_are_refused_by_name(rclpy_context, first_policy, tmp_path):

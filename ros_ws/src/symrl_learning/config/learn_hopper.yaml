@@ -34,13 +34,18 @@ physical_check:              # keeps hopping for 10 s on the physical model
   initial_states: [[1.2, 0.0, 0.2, 0.0], [1.0, 0.0, 0.0, 0.0]]
   duration_s: 10.0
 presets:
-  small:                     # the CI's hopper story: about 1.5 minutes on 2 cores (see tests/test_hopper_story.py)
+  small:                     # the paper's learners on a small budget: about 1.5 minutes on 2 cores; its foot model depends on the CPU (README)
     model: {n_runs: 4}
     value: {n_runs: 8, n_iterations: 30}
   contact:                   # beyond the paper (README, "Outputs with a bound"): lags from the data, the foot's floor
     layout: {ny: auto, nu: auto, max_lag: 3}
     model: {bounds: {y2: [0.0, null]}, degree: 3, n_runs: 8}
     value: {n_runs: 8, n_iterations: 30}
+  story:                     # the CI's hopper story (tests/test_hopper_story.py): about 3 minutes on 2 cores
+    layout: {ny: 2, nu: 2}   # the lags the contact preset's screen chooses
+    model: {method: least_squares, bounds: {y2: [0.0, null]}, degree: 3}   # a linear fit, no search: the same model on any CPU
+    value: {n_runs: 8, n_iterations: 100}
+    selection: {initial_outputs: [[1.2, 0.2], [1.0, 0.0]]}   # both of the paper's starts
   tiny:
     model: {population_size: 100, n_epochs: 2, epoch_length: 100, n_runs: 2}
     value: {population_size: 100, generations_per_iteration: 20, n_runs: 2, n_iterations: 4}

@@ -15,8 +15,9 @@ One relearn, after each batch of closed-loop samples:
    from the current policy's V (``warm_start``);
 4. the candidate written as ``policies/NNNN.json`` (atomically), and judged by
    ``accept``: finite, a better selection reward on the new model than the
-   current policy gets on that model, and a one-step error on the held-out rows
-   no worse than the current model's.
+   current policy gets on that model, a one-step error on the held-out rows
+   no worse than the current model's, and, on the current model, a reward no
+   worse than ``SECOND_OPINION_FACTOR`` times the current policy's there.
 
 The node that runs this beside the plant is nodes/online.py; the relearn runs
 in a worker process, never in the control loop's.
@@ -24,6 +25,7 @@ in a worker process, never in the control loop's.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -53,6 +55,7 @@ from symrl_learning.sngp.model import SymbolicExpression
 # the base recording; window: only the last ``window_batches`` batches, no base.
 DATA_RULES = ("all", "recent", "window")
 HOLDOUT_FRACTION = 1 / 3
+SECOND_OPINION_FACTOR = 10.0  # accept: how much worse than the current policy a candidate may score on the current model
 POPULATIONS = "populations.json"  # in the online learner's output folder, beside online.jsonl
 
 
@@ -89,8 +92,10 @@ def one_step_rmse(model, data: NarxData) -> float:
 
 def fit_data(cfg: LearnConfig, base_bags, batch_bags, settings: OnlineSettings, workdir: Path):
     """(rows to fit, their weights, the held-out rows of the newest batch, what went in)."""
+    read = itertools.count()  # each bag its own recovery folder (read_bag), whichever list it is in
+
     def rows(bags, min_rows=1):
-        eps = [e for i, b in enumerate(bags) for e in read_bag(b, cfg, workdir, i)[0]]
+        eps = [e for b in bags for e in read_bag(b, cfg, workdir, next(read))[0]]
         return model_data(eps, cfg, min_rows)[0] if eps else None
 
     if not batch_bags:
@@ -161,7 +166,13 @@ def relearn(cfg: LearnConfig, base_bags, batch_bags, current_path, out_dir, inde
         figures.update(current=str(current_path),
                        current_reward=symbolic_score(current.policy, cfg.selection_outputs, cfg.selection_horizon,
                                                      plant_model=model),
-                       current_rmse_held_out=one_step_rmse(current.policy.model, held_out))
+                       current_rmse_held_out=one_step_rmse(current.policy.model, held_out),
+                       # A second opinion: both policies on the current model, the one that has so far
+                       # described the plant away from the newest data too.
+                       candidate_reward_on_current=symbolic_score(candidate.policy, cfg.selection_outputs,
+                                                                  cfg.selection_horizon, current.policy.model),
+                       current_reward_on_current=symbolic_score(current.policy, cfg.selection_outputs,
+                                                                cfg.selection_horizon, current.policy.model))
     figures["relearn_s"] = time.monotonic() - t0
     return figures
 
@@ -207,6 +218,17 @@ def accept(figures: dict) -> tuple[bool, str]:
         return False, f"selection reward {reward:.4g} not better than the current policy's {cur_reward:.4g} on the new model"
     if rmse > cur_rmse:
         return False, f"one-step error on the held-out rows {rmse:.3g} worse than the current model's {cur_rmse:.3g}"
+    # The second opinion: a model fitted where the closed loop has been (near the reference) can be wrong
+    # everywhere else, and its policy with it; on the current model such a policy scored -2.3e8 where the
+    # current one scored -46 (README, "Learning while controlling"). Lenient, since the current model may
+    # itself be off the plant: the good candidates measured scored at most 1.5x worse there.
+    second, own = figures.get("candidate_reward_on_current"), figures.get("current_reward_on_current")
+    if "candidate_reward_on_current" in figures and finite(own):  # null: the candidate fails there
+        floor = own - (SECOND_OPINION_FACTOR - 1) * abs(own)
+        if not (finite(second) and second >= floor):
+            score = f"{second:.4g}" if finite(second) else "no finite reward"
+            return False, (f"on the current model the candidate scores {score}, beyond "
+                           f"{SECOND_OPINION_FACTOR:g}x the current policy's {own:.4g} there")
     return True, (f"reward {reward:.4g} > {cur_reward:.4g} on the new model, held-out error {rmse:.3g} <= {cur_rmse:.3g}")
 
 
