@@ -220,8 +220,8 @@ def accept(figures: dict) -> tuple[bool, str]:
         return False, f"one-step error on the held-out rows {rmse:.3g} worse than the current model's {cur_rmse:.3g}"
     # The second opinion: a model fitted where the closed loop has been (near the reference) can be wrong
     # everywhere else, and its policy with it; on the current model such a policy scored -2.3e8 where the
-    # current one scored -46 (README, "Learning while controlling"). Lenient, since the current model may
-    # itself be off the plant: the good candidates measured scored at most 1.5x worse there.
+    # current one scored -46 (README, "### online", the data rule window). Lenient: the current model may
+    # itself be off the plant, and the good candidates measured scored at most 1.41x worse there.
     second, own = figures.get("candidate_reward_on_current"), figures.get("current_reward_on_current")
     if "candidate_reward_on_current" in figures and finite(own):  # null: the candidate fails there
         floor = own - (SECOND_OPINION_FACTOR - 1) * abs(own)
