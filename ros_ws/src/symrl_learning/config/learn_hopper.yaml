@@ -43,7 +43,7 @@ presets:
     value: {n_runs: 8, n_iterations: 30}
   story:                     # the CI's hopper story (tests/test_hopper_story.py): about 3 minutes on 2 cores
     layout: {ny: 2, nu: 2}   # the lags the contact preset's screen chooses
-    model: {method: least_squares, bounds: {y2: [0.0, null]}, degree: 3}   # a linear fit, no search: the same model on any CPU
+    model: {method: least_squares, bounds: {y2: [0.0, null]}, degree: 3}   # least squares, no search: the same model on any CPU, up to rounding
     value: {n_runs: 8, n_iterations: 100}
     selection: {initial_outputs: [[1.2, 0.2], [1.0, 0.0]]}   # both of the paper's starts
   tiny:
