@@ -19,8 +19,8 @@ foot's floor as a clip, ny 2 and nu 2: the contact preset's choices, README
 "Outputs with a bound"), a fit with no search in it, so the model does not
 depend on the CPU beyond rounding (here y1 1.66e-9, y2 6.69e-8). Value iteration is still SNGP, 8 runs of
 100 iterations, and selection scores both of the paper's starts. Measured on
-the EPYC on 2026-12-18, on the story's bag, seeds 0 to 5: every seed kept the
-hopper hopping from both starts (learn 178-185 s each; this test, 228 s in
+the EPYC on 2026-12-18, on the story's bag, seeds 0 to 8: every seed kept the
+hopper hopping from both starts (learn 174-185 s each; this test, 228 s in
 all). With 4 runs, seeds 0, 2 and 3 of 0 to 3 did; seed 1 stuck on the ground
 start (full thrust held, the body sinking onto the spring), which is why 8.
 The outcome is still fixed by the code and the CPU (lockstep bag, seeded
