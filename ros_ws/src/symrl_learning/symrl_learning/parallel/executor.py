@@ -213,12 +213,15 @@ class DaskExecutor(InlineExecutor):
 
         A worker killed during the broadcast fails the whole scatter with a closed stream (seen: a
         worker killed a second after a learn started), though the scheduler and the other workers
-        are fine; its jobs would be retried, so the data must not end the learn either."""
+        are fine; its jobs would be retried, so the data must not end the learn either. A worker
+        killed just before it can fail it with a KeyError of that worker's address, raised by the
+        scheduler's replicate, which still listed the worker it had removed (seen 2026-12-18, the
+        fault test's next map after its SIGKILL)."""
         for attempt in range(1, self.RETRIES + 2):
             try:
                 (ref,) = self.client.scatter([shared], broadcast=True, hash=False)
                 return ref
-            except (OSError, TimeoutError) as err:
+            except (OSError, TimeoutError, KeyError) as err:
                 if attempt > self.RETRIES:
                     raise  # map_unordered says the cluster went
                 why = (str(err).splitlines() or [type(err).__name__])[0]
