@@ -52,7 +52,7 @@ class RegressorWindow:
     @staticmethod
     def warmup(layout: NarxLayout, input_delay: int = 0, rest_start: bool = False) -> int:
         """Samples after a reset for which a controller on this window sends its safe input."""
-        return 0 if rest_start else max(layout.ny, layout.nu) - 1 + int(input_delay)
+        return 0 if rest_start else layout.first_row + int(input_delay)
 
     @classmethod
     def for_policy(cls, policy, batch: int = 1, rest_start: bool = False) -> "RegressorWindow":
