@@ -39,7 +39,15 @@ presets:
   demo:                      # the rig workflow's default: a few minutes on 2 cores
     model: {n_runs: 4}
     value: {n_runs: 4, n_iterations: 100}
-  small:                     # the CI's rig workflow: about 15 s of learning on 2 cores (see tests/test_rig_workflow.py)
+  story:                     # the CI's rig workflow (tests/test_rig_workflow.py): about 15 s of learning on 2 cores
+    # Least squares, no search: the model depends on the recording only, not on the CPU (the small preset's SNGP
+    # model took another path on another CPU, and its policy settled in 4-6 s or not at all). Its library is the
+    # columns, sin and cos of each; value iteration stays SNGP, 16 runs, so a recording whose first runs give
+    # only slow policies still has a good V among them.
+    model: {method: least_squares, degree: 1, functions: [sin, cos]}
+    value: {population_size: 200, generations_per_iteration: 50, n_runs: 16, n_iterations: 8}
+    selection: {horizon: 400}
+  small:                     # about 15 s of learning on 2 cores, all SNGP
     model: {n_epochs: 10, n_runs: 4}
     value: {population_size: 100, generations_per_iteration: 20, n_runs: 8, n_iterations: 8}
     selection: {horizon: 400}
