@@ -212,3 +212,15 @@ def test_max_cancellation_is_off_by_default_and_checked():
     assert parse_config(doc, "cfg.yaml").model.max_cancellation == 1000.0
     doc["model"]["max_cancellation"] = 0.5
     assert "model.max_cancellation: must be a finite number in (1.0" in refused(doc)
+
+
+def test_extra_library_terms_are_checked_against_the_layout():
+    doc = arm_doc()
+    doc["model"].update(method="least_squares", features=["sign(alpha[k] - alpha[k-1])"])
+    assert parse_config(doc, "cfg.yaml").model.features == ("sign(alpha[k] - alpha[k-1])",)
+    doc["model"]["features"] = ["sign(alpha[k] - beta[k])"]
+    assert "model.features[0]: 'sign(alpha[k] - beta[k])'" in refused(doc)
+    doc["model"]["features"] = ["tanh(alpha[k])"]
+    assert "model.features[0]" in refused(doc)
+    doc["model"].update(method="sngp", features=["sin(alpha[k])"])
+    assert "model.features: only the library learners" in refused(doc)

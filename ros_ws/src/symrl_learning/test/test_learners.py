@@ -45,6 +45,21 @@ def test_a_model_in_the_library_is_found_exactly(rows, method):
         np.testing.assert_allclose(sorted(expr.coef), sorted([1.9, -0.9, 0.05, -0.02]), rtol=1e-9)
 
 
+def test_an_extra_term_in_the_columns_names_is_fitted_with_the_library(rows):
+    Xt, yt, Xv, yv = rows
+    friction = np.sign(Xt[:, 0] - Xt[:, 1])  # no column alone holds it
+    expr, _, val_plain, _ = fit_basis_model("least_squares", Xt, yt + 0.3 * friction, Xv,
+                                            yv + 0.3 * np.sign(Xv[:, 0] - Xv[:, 1]), NAMES, ("sin",), 2)
+    assert val_plain > 1e-2
+    expr, _, val, _ = fit_basis_model("least_squares", Xt, yt + 0.3 * friction, Xv,
+                                      yv + 0.3 * np.sign(Xv[:, 0] - Xv[:, 1]), NAMES, ("sin",), 2,
+                                      extra=["sign(a[k] - a[k-1])"])
+    assert val < 1e-12 and to_text(expr.features[-1]) == "sign((x0 - x1))"
+    assert expr.coef[-1] == pytest.approx(0.3)
+    with pytest.raises(ValueError, match=r"'sign\(b\[k\]\)'.*the columns are"):
+        fit_basis_model("least_squares", Xt, yt, Xv, yv, NAMES, (), 1, extra=["sign(b[k])"])
+
+
 def test_a_library_model_round_trips_through_model_json(rows, tmp_path):
     Xt, yt, Xv, yv = rows
     expr, *_ = fit_basis_model("least_squares", Xt, yt, Xv, yv, NAMES, ("sin",), 3)

@@ -26,7 +26,9 @@ import numpy as np
 from symrl_learning.core.narx import LayoutError, NarxLayout
 from symrl_learning.core.reward import QuadraticReward, RewardError, parse_reward
 from symrl_learning.io.yamlfile import read_yaml
+from symrl_learning.learners import BASIS_METHODS
 from symrl_learning.learners import METHODS as MODEL_METHODS
+from symrl_learning.learners.basis import named_features
 from symrl_learning.sngp import resolve_function_set
 from symrl_plants.specs import SPECS, spec_of
 
@@ -53,6 +55,7 @@ class SearchSettings:
     method: str = "sngp"  # process model only: the learner (learners/__init__.py)
     degree: int = 2  # the library learners' highest monomial degree
     operon_seconds: float = 60.0  # model.method operon: its time budget per output
+    features: tuple[str, ...] = ()  # least_squares, sindy: library terms in the columns' names (learners/basis.py)
     max_cancellation: float | None = None  # SNGP's bound on cancelling terms (sngp/search.py), none by default
 
 
@@ -165,7 +168,24 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-def _search(sec: _Section, value_iteration: bool) -> SearchSettings:
+def _features(sec: _Section, method: str, columns) -> tuple[str, ...]:
+    """model.features: extra library terms of the basis learners, each checked against the layout's columns."""
+    texts = sec.raw("features", [])
+    where = f"{sec.where}.features"
+    if not isinstance(texts, list) or not all(isinstance(t, str) for t in texts):
+        raise ConfigError(f"{where}: must be a list of expressions, got {texts!r}")
+    if texts and method not in BASIS_METHODS:
+        raise ConfigError(f"{where}: only the library learners {sorted(BASIS_METHODS)} take extra terms; "
+                          f"model.method is {method!r}")
+    for i, text in enumerate(texts):
+        try:
+            named_features([text], columns)
+        except ValueError as err:
+            raise ConfigError(f"{where}[{i}]: {err}") from None
+    return tuple(texts)
+
+
+def _search(sec: _Section, value_iteration: bool, columns=()) -> SearchSettings:
     funcs = sec.raw("functions")
     if not isinstance(funcs, list) or not funcs or not all(isinstance(f, str) for f in funcs):
         raise ConfigError(f"{sec.where}.functions: must be a list of function names, got {funcs!r}")
@@ -185,6 +205,7 @@ def _search(sec: _Section, value_iteration: bool) -> SearchSettings:
         raise ConfigError(f"{sec.where}.method: must be one of {list(MODEL_METHODS)}, got {method!r}")
     return SearchSettings(**common, n_epochs=sec.int("n_epochs", 1), epoch_length=sec.int("epoch_length", 1),
                           method=method, degree=sec.int("degree", 1, default=2),
+                          features=_features(sec, method, columns),
                           operon_seconds=sec.float("operon_seconds", 0.0, 86400.0, default=60.0, open_lo=True))
 
 
@@ -393,7 +414,7 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
         split_seed=split.int("seed", 0, default=0),
         subsample=None if subsample is None else top.int("subsample", 10),
         seed=top.int("seed", 0, default=0),
-        model=_search(model, False),
+        model=_search(model, False, layout.columns),
         value=_search(value, True),
         actions=actions,
         reward=reward,

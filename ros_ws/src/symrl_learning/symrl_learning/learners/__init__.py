@@ -16,7 +16,9 @@ inside a clip (bounded.py).
 The library is every monomial of the model's input columns up to
 ``model.degree``, plus each unary function of ``model.functions`` applied to
 each column (``sin(x0)``, ``sign(x2)``, ...): the function set the config
-gives SNGP, so the three learners search comparable spaces. Whatever the
+gives SNGP, so the three learners search comparable spaces; then the terms of
+``model.features``, written in the columns' names, for what no column alone
+holds (Coulomb friction: ``sign(alpha[k] - alpha[k-1])``). Whatever the
 learner, the result is a SymbolicExpression (intercept + coef . features), so
 ``model.json``, value iteration, selection and the policy node take it as they
 take SNGP's, and loading it never executes code.
@@ -29,7 +31,7 @@ import time
 import numpy as np
 
 from symrl_learning.learners import bounded, least_squares, operon, sindy
-from symrl_learning.learners.basis import library
+from symrl_learning.learners.basis import library, named_features
 from symrl_learning.learners.bounded import BoundsError
 from symrl_learning.learners.operon import LearnerUnavailable
 
@@ -40,11 +42,13 @@ __all__ = ["METHODS", "BoundsError", "LearnerUnavailable", "fit_basis_model"]
 
 
 def fit_basis_model(method: str, X_train, y_train, X_val, y_val, variables, functions, degree: int,
-                    w_train=None, w_val=None, seconds: float = 60.0, seed: int = 0, bounds=None) -> tuple:
+                    w_train=None, w_val=None, seconds: float = 60.0, seed: int = 0, bounds=None,
+                    extra=()) -> tuple:
     """(SymbolicExpression, train RMSE, validation RMSE, seconds) of a learner other than SNGP.
 
     ``degree``: the library's (least squares, SINDy); ``seconds`` and ``seed``: Operon's budget and seed;
-    ``bounds``: (low, high) of a bounded output (bounded.py), either None for no bound on that side."""
+    ``bounds``: (low, high) of a bounded output (bounded.py), either None for no bound on that side;
+    ``extra``: terms added to the library, in the names of ``variables`` (least squares, SINDy)."""
     if method not in METHODS[1:]:
         raise ValueError(f"model.method {method!r}: the learners besides sngp are {list(METHODS[1:])}")
     from symrl_learning.sngp.runs import rmse
@@ -55,7 +59,7 @@ def fit_basis_model(method: str, X_train, y_train, X_val, y_val, variables, func
     if method == "operon":
         expr = operon.fit(X_train, y_train, tuple(variables), functions, seconds, seed, w_train)
     else:
-        features = library(len(variables), degree, functions)
+        features = library(len(variables), degree, functions) + named_features(extra, variables)
         expr = BASIS_METHODS[method](features, X_train, y_train, X_val, y_val, tuple(variables), w_train, w_val)
     if bounds is not None:
         expr = bounded.refit(expr, X_train, y_train, bounds, w_train)

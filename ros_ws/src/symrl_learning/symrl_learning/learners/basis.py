@@ -7,6 +7,7 @@ are the very nodes a model file holds and they evaluate with the same
 
 from __future__ import annotations
 
+import re
 from itertools import combinations_with_replacement
 
 import numpy as np
@@ -29,6 +30,27 @@ def library(n_vars: int, degree: int, functions=()) -> list:
         if functions else []
     texts += [f"{name}(x{i})" for name in unary for i in range(n_vars)]
     return [parse(t, n_vars=n_vars) for t in texts]
+
+
+def named_features(texts, variables) -> list:
+    """Extra library terms written in the model's column names (``sign(alpha[k] - alpha[k-1])``), parsed by
+    the expression grammar, so a model file that holds them loads without executing code.
+
+    ValueError naming the entry: a name that is not a column, or a text outside the grammar."""
+    variables = list(variables)
+    # Longest name first, so alpha[k-1] is never read as alpha[k] followed by text.
+    names = sorted(variables, key=len, reverse=True)
+    pattern = re.compile("|".join(re.escape(n) for n in names))
+    out = []
+    for text in texts:
+        if not isinstance(text, str):
+            raise ValueError(f"{text!r} is not a text")
+        coded = pattern.sub(lambda m: f" x{variables.index(m.group(0))} ", text)
+        try:
+            out.append(parse(coded, n_vars=len(variables)))
+        except ValueError as err:
+            raise ValueError(f"{text!r}: {err} (the columns are {variables})") from None
+    return out
 
 
 def basis_matrix(features, X: np.ndarray) -> np.ndarray:

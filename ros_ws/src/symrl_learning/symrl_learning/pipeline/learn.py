@@ -242,7 +242,7 @@ def _fit_library_model(cfg: LearnConfig, train: NarxData, val: NarxData, weights
         expr, train_rmse, val_rmse, secs = fit_basis_model(
             s.method, train.X, train.Y[:, i], val.X, val.Y[:, i], layout.columns, s.functions, s.degree,
             w_train, w_val, seconds=s.operon_seconds, seed=stage_seed(cfg.seed, 1 + i),
-            bounds=cfg.model_bounds.get(name))
+            bounds=cfg.model_bounds.get(name), extra=s.features)
         models[name] = expr
         metrics[name] = _output_metrics(expr, train, val, i, w_train, val_rmse, train_rmse, [val_rmse])
         seconds[name] = [secs]
