@@ -5,11 +5,17 @@
   python scripts/rig.py                         # the device emulator (default)
   python scripts/rig.py --port /dev/ttyACM0     # a real rig (live control from rest only)
   python scripts/rig.py --preset tiny --control-s 3 --starts 2   # quick check
+  python scripts/rig.py --online 3              # then learning while controlling, 3 batches
 
 1. 30 s of random excitation among 11 levels over [-5, 5] V through the driver
    (realtime, no reset: hardware cannot be teleported), recorded to OUT/bag;
 2. learning with config/learn_pendulum.yaml (600 samples, 400 train / 200
    validation in the paper) into OUT/learn;
+2b. with --online N: the policy node (10 % exploration) and the online learner
+   beside the driver for N batches of --batch-samples samples each, with no
+   reset and no placed start (as on hardware: the policy's own motion only),
+   relearning after each and swapping a candidate in when it passes the
+   acceptance rule (OUT/online); the policy running at the end goes on to 3.
 3. live closed-loop control with the policy node through the driver: from rest
    (alpha_0 = 0) and, on the emulator, from the placed starts alpha_0 = -pi and
    the 16 evenly spaced angles; once with the discrete policy and once with the
@@ -20,6 +26,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -118,6 +125,41 @@ def control(group, listener, policy_path, starts, seconds, refine, side) -> list
     return out
 
 
+def online(group, policy_path: Path, bag: Path, share: Path, preset: str, out: Path, batches: int,
+           batch_samples: int, seed: int) -> tuple[Path, list]:
+    """Step 2b: learning while controlling the rig, no resets; (the policy running at the end, the history)."""
+    learner = group.start("online", [executable("symrl_learning", "online"), *ros_args(
+        config=str(share / "learn_pendulum.yaml"), preset="" if preset == "paper" else preset,
+        policy=str(policy_path), base_bags=[str(bag)],
+        out=str(out), batch_samples=batch_samples, max_batches=batches, seed=seed)], expect_exit=True)
+    policy = group.start("policy_online", [executable("symrl_learning", "policy"),
+                                           *ros_args(policy=str(policy_path), plant="pendulum", exploration=0.1)])
+    # Every batch takes batch_samples x Ts of the rig, and a relearn after it; the last relearn ends the learner.
+    rc = group.wait(learner, timeout_s=batches * (batch_samples * PENDULUM.ts + 300) + 60)
+    group.stop(policy)
+    if rc != 0:
+        raise NodeDied(f"the online learner failed with status {rc}:\n{group.tail(learner)}")
+    history = [json.loads(line) for line in (out / "online.jsonl").read_text().splitlines()]
+    current = policy_path
+    for h in history:
+        if h["decision"] == "swapped":
+            current = Path(h["candidate"])
+        print(f"[rig] online: batches 1-{h['batch']}, {h['samples']} samples: {h['decision']}", file=sys.stderr,
+              flush=True)
+    return current, history
+
+
+def online_table(history) -> str:
+    body = markdown_table(
+        ["learnt from batches", "samples", "held-out error cand. / current", "reward cand. / current", "decision",
+         "relearn [s]"],
+        [[f"1-{h['batch']}", h["samples"],
+          f"{h.get('candidate_rmse_held_out', float('nan')):.3g} / {h.get('current_rmse_held_out', float('nan')):.3g}",
+          f"{h.get('candidate_reward', float('nan')):.4g} / {h.get('current_reward', float('nan')):.4g}",
+          h["decision"], f"{h['wall_s']:.0f}"] for h in history])
+    return "\n".join(["### Learning while controlling (no resets)", "", body, ""])
+
+
 def rows(loaded, runs, tolerance, reach_s):
     res = []
     for alpha0, run in runs:
@@ -147,10 +189,15 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--control-s", type=float, default=10.0, help="seconds of live control per start")
+    ap.add_argument("--online", type=int, default=0, metavar="N",
+                    help="then N batches of learning while controlling, before the live runs (step 2b)")
+    ap.add_argument("--batch-samples", type=int, default=200, help="--online: samples per batch (200: 10 s)")
     ap.add_argument("--starts", type=int, default=18, help="how many of the starts to run (emulator)")
     ap.add_argument("--emulator-arg", action="append", default=[], help="extra emulator argument (repeatable)")
     ap.add_argument("--out", help="output directory (default runs/pendulum-<time>)")
     args = ap.parse_args(argv)
+    if args.online < 0 or args.batch_samples < 10:
+        ap.error("--online must be >= 0 and --batch-samples >= 10")
     root = Path(__file__).resolve().parents[1]
     out = Path(args.out or root / "runs" / time.strftime("pendulum-%Y%m%d-%H%M%S")).resolve()
     if out.exists():
@@ -191,6 +238,11 @@ def main(argv=None) -> int:
             cfg = replace(load_config(share / "learn_pendulum.yaml", preset), seed=args.seed)
             summary = learn([bag], cfg, out / "learn", args.jobs)
             policy_path = out / "learn" / "policy.json"
+            history = []
+            if args.online:
+                print(f"[rig] 2b. {args.online} batches of learning while controlling", file=sys.stderr, flush=True)
+                policy_path, history = online(group, policy_path, bag, share, args.preset, out / "online",
+                                              args.online, args.batch_samples, args.seed)
             loaded = load_policy(policy_path)
             starts = [0.0] if side is None else [s[0] for s in PENDULUM.starts]
             starts = starts[: max(1, args.starts)]
@@ -218,7 +270,8 @@ def main(argv=None) -> int:
         plot_runs(out / f"fig8_{label}.png", [(f"alpha0={a:.2f}", r.t, r.y[0], r.u[0]) for a, r in pick], ["alpha"],
                   reference, title=f"pendulum rig ({'emulator' if side else args.port}), {label} policy",
                   u_label="u [V]")
-    report = "\n".join([learn_summary(summary), "## Live control through the driver", "",
+    report = "\n".join([learn_summary(summary), *([online_table(history)] if history else []),
+                        f"## Live control through the driver ({policy_path})", "",
                         table("Discrete policy", res_d, reference), table("Continuous refinement", res_r, reference),
                         "### Driver (its last diagnostics)", "",
                         ", ".join(f"{k} {v}" for k, v in driver.items()), "",
@@ -226,6 +279,7 @@ def main(argv=None) -> int:
                         f"plots {out}/fig8_*.png."])
     (out / "report.md").write_text(report + "\n", encoding="utf-8")
     write_json_atomic(out / "results.json", {"discrete": res_d, "refined": res_r, "learn": summary,
+                                             "policy": str(policy_path), "online": history,
                                              "device": "emulator" if side else args.port, "driver": driver})
     print(report)
     return 0
