@@ -4,7 +4,7 @@ The emulator behaves as a device on a real pseudo-terminal (its pendulum off
 the arm's nominal parameters, a one-sample actuation delay); the driver, the
 excitation node, the recorder and the policy node run as processes, in real
 time. 30 s of random excitation through the driver, learning at the pendulum's
-``story`` preset (a least-squares model, SNGP value iteration), then live control
+``demo`` preset (a least-squares model, SNGP value iteration), then live control
 from 4 placed starts, discrete and refined.
 
 Unlike the lockstep stories, the recording differs from run to run (real time),
@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 STARTS, CONTROL_S = 4, 6.0
 # Measured on this machine (AMD EPYC, 2026-12-18). The small preset (all SNGP) failed CI: its policy settled in
 # 5.0-5.7 s, just past the 5 s limit (discrete 1 of 4); offline, on four recordings, its seed-0 policy reached 1 of 4
-# on one of them. The story preset, seed 0, on the same four recordings judged offline on the emulator's pendulum
+# on one of them. The demo preset, seed 0, on the same four recordings judged offline on the emulator's pendulum
 # (m x1.15, c x1.2, one sample of delay): 18 of 18 starts in both modes on each, this test's 4 within 3.2 s. Live, in this test's
 # settings, three runs: 4 of 4 in both modes in each, every start within 1.6 s (median steady-state error 0.011-0.029
 # rad). At least 3 of 4 leaves room for one start lost to a loaded machine. A policy that does not work reaches none.
@@ -35,7 +35,7 @@ MIN_DISCRETE, MIN_REFINED = 3, 3
 def test_rig_workflow_on_the_emulator(ros_domain, tmp_path):
     out = tmp_path / "rig"
     res = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "rig.py"), "--preset", "story", "--seed", "0",
+        [sys.executable, str(ROOT / "scripts" / "rig.py"), "--preset", "demo", "--seed", "0",
          "--starts", str(STARTS), "--control-s", str(CONTROL_S), "--out", str(out)],
         capture_output=True, text=True, timeout=900,
     )

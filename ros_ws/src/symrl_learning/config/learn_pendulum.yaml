@@ -36,14 +36,12 @@ selection:                   # 16 initial angles evenly around the circle, at re
   initial_outputs: [[0.0], [0.392699081698724], [0.785398163397448], [1.178097245096172], [1.570796326794897], [1.963495408493621], [2.356194490192345], [2.748893571891069], [3.141592653589793], [3.534291735288517], [3.926990816987241], [4.319689898685965], [4.71238898038469], [5.105088062083414], [5.497787143782138], [5.890486225480862]]
   horizon: 100
 presets:
-  demo:                      # the rig workflow's default: a few minutes on 2 cores
-    model: {n_runs: 4}
-    value: {n_runs: 4, n_iterations: 100}
-  story:                     # the CI's rig workflow (tests/test_rig_workflow.py): about 15 s of learning on 2 cores
+  demo:                      # the rig workflow's default and the CI's (tests/test_rig_workflow.py): about 15 s of learning on 2 cores
     # Least squares, no search: the model depends on the recording only, not on the CPU (the small preset's SNGP
-    # model took another path on another CPU, and its policy settled in 4-6 s or not at all). Its library is the
-    # columns, sin and cos of each; value iteration stays SNGP, 16 runs, so a recording whose first runs give
-    # only slow policies still has a good V among them.
+    # model took another path on another CPU, and its policy settled in 4-6 s or not at all; the earlier demo
+    # preset, SNGP with 4 runs, reached 17 and 15 of 18 starts). Its library is the columns, sin and cos of each;
+    # value iteration stays SNGP, 16 runs, so a recording whose first runs give only slow policies still has a
+    # good V among them.
     model: {method: least_squares, degree: 1, functions: [sin, cos]}
     value: {population_size: 200, generations_per_iteration: 50, n_runs: 16, n_iterations: 8}
     selection: {horizon: 400}
