@@ -5,7 +5,7 @@ starts (reach pi/4 within 5 s and stay).
 
   source scripts/env.sh
   python scripts/bench_online.py --policy out/arm/learn/policy.json --bag out/arm/bag [--physics m=0.066]
-  python scripts/bench_online.py --from-nothing 400 [--physics m=0.066]   # a short excitation first
+  python scripts/bench_online.py --from-nothing [--physics m=0.066]   # protocol_arm_short.yaml first
 
 The loop is the online learner's (pipeline/online.py: relearn, accept), the collection its
 closed loop on the plant's simulation model: per batch, episodes of ``--episode-s`` from starts drawn
@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
 import tempfile
 import time
@@ -34,10 +35,9 @@ from symrl_msgs.msg import Measurement
 from symrl_learning.core.policy import Greedy
 from symrl_learning.core.rollout import PhysicalPlant, rollout
 from symrl_learning.io.bags import BagWriter
-from symrl_learning.io.excitation_protocol import parse_protocol
+from symrl_learning.io.excitation_protocol import load_protocol
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.io.policy_file import load_policy
-from symrl_learning.io.yamlfile import read_yaml
 from symrl_learning.parallel import make_executor
 from symrl_learning.pipeline.evaluation import evaluate_starts
 from symrl_learning.pipeline.learn import LearnError, learn
@@ -75,16 +75,9 @@ def write_batch(path: Path, run, names, ts: float, plant: str) -> int:
     return n
 
 
-def excite(path: Path, plant, n_samples: int, seed: int, paper_protocol: Path) -> int:
-    """The paper's arm protocol shrunk to about n_samples: a quarter random every step, a quarter
-    held, half free runs from its 14 starts (the rows value iteration's domain keeps)."""
-    free = next(s for s in read_yaml(paper_protocol, ValueError, "protocol")["segments"] if s["type"] == "free_runs")
-    states = free["initial_states"]
-    proto = parse_protocol({"format": "symrl.protocol/1", "name": "arm_short", "plant": plant.name, "seed": seed,
-                            "segments": [{"type": "random_every_step", "steps": n_samples // 4 - 1},
-                                         {"type": "random_held", "steps": n_samples // 4 - 1, "hold": 20},
-                                         {"type": "free_runs", "steps": n_samples // 2 // len(states) - 1, "u": 0.0,
-                                          "initial_states": states}]}, "<bench>", seed)
+def excite(path: Path, plant, protocol: Path, seed: int) -> int:
+    """The protocol on the plant's simulation model, into a bag as plant_sim and the excitation node record it."""
+    proto = load_protocol(protocol, seed)
     t_ns, n = 0, 0
     with BagWriter(path, {"plant": plant.name, "protocol": proto.name}) as bag:
         bag.add_topic("/measurement", "symrl_msgs/msg/Measurement")
@@ -114,8 +107,9 @@ def judge(plant, cfg, path):
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--policy", help="the nominal policy (e.g. the demo's)")
-    ap.add_argument("--from-nothing", type=int, metavar="N", help="no policy: N samples of excitation on the "
-                    "changed plant, learnt at the preset, then the loop (count toward --max-samples)")
+    ap.add_argument("--from-nothing", action="store_true", help="no policy: the short protocol "
+                    "(protocol_arm_short.yaml, 396 samples) on the changed plant, learnt at the preset, then the loop "
+                    "(its samples count toward --max-samples)")
     ap.add_argument("--bag", action="append", default=[], help="the recording it was learnt from (base bags)")
     ap.add_argument("--physics", action="append", default=[], help="KEY=VALUE of the changed plant (default m=0.066)")
     ap.add_argument("--config", default=str(Path(get_package_share_directory("symrl_learning")) / "config" / "learn_arm.yaml"))
@@ -125,14 +119,15 @@ def main() -> int:
                     "with the excitation)")
     ap.add_argument("--episode-s", type=float, default=5.0)
     ap.add_argument("--exploration", type=float, default=0.1)
-    ap.add_argument("--rule", choices=DATA_RULES, default="recent")
-    ap.add_argument("--recent-weight", type=float, default=4.0)
+    ap.add_argument("--rule", choices=DATA_RULES, default=OnlineSettings.data_rule)
+    ap.add_argument("--recent-weight", type=float, default=OnlineSettings.recent_weight)
     ap.add_argument("--cold", action="store_true", help="value iteration from 0, not from the current V")
     ap.add_argument("--fresh-populations", action="store_true",
                     help="every relearn's model runs start afresh, not from the last relearn's populations")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", help="write the curve here")
+    ap.add_argument("--keep", metavar="DIR", help="keep the bags and candidates here (a new or empty directory)")
     args = ap.parse_args()
     if bool(args.policy) == bool(args.from_nothing):
         ap.error("give --policy (adaptation) or --from-nothing N")
@@ -145,13 +140,16 @@ def main() -> int:
     per_batch = max(1, args.batch_samples // (ep_steps + 1))
     settings = OnlineSettings(args.rule, args.recent_weight, warm_start=not args.cold,
                               warm_populations=not args.fresh_populations)
-    keep = tempfile.TemporaryDirectory()
+    root = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench_online_"))
+    root.mkdir(parents=True, exist_ok=True)
+    if any(root.iterdir()):
+        ap.error(f"--keep {root}: not empty")
     samples = 0
     if args.from_nothing:
-        bag = Path(keep.name) / "excitation"
-        samples = excite(bag, plant, args.from_nothing, args.seed, Path(args.config).with_name("protocol_arm.yaml"))
-        learn([bag], cfg, Path(keep.name) / "initial", args.jobs)
-        args.policy, args.bag = str(Path(keep.name) / "initial" / "policy.json"), [str(bag)]
+        bag = root / "excitation"
+        samples = excite(bag, plant, Path(args.config).with_name("protocol_arm_short.yaml"), args.seed)
+        learn([bag], cfg, root / "initial", args.jobs)
+        args.policy, args.bag = str(root / "initial" / "policy.json"), [str(bag)]
         print(f"from nothing: {samples} samples of excitation on the plant ({physics}), learnt at preset {args.preset}",
               flush=True)
     current = str(Path(args.policy).resolve())
@@ -164,8 +162,9 @@ def main() -> int:
           f"starts, median steady-state error {sse:.3f} rad", flush=True)
     curve = [{"batch": 0, "samples": samples, "reached": reached, "sse": sse}]
     batches, t0 = [], time.monotonic()
-    with tempfile.TemporaryDirectory() as tmp, make_executor(args.jobs) as executor:
-        out = Path(tmp)
+    with make_executor(args.jobs) as executor:
+        out = root / "loop"
+        out.mkdir()
         b = 0
         while samples + per_batch * (ep_steps + 1) <= args.max_samples:
             b += 1
@@ -209,7 +208,8 @@ def main() -> int:
           f"16/16 not reached within {samples} samples (best {max(r['reached'] for r in curve)}/16)",
           f"(target: 16/16 within {'1000 samples in all' if args.from_nothing else '600 samples'}); "
           f"total {time.monotonic() - t0:.0f} s", flush=True)
-    keep.cleanup()
+    if not args.keep:
+        shutil.rmtree(root)
     if args.json:
         Path(args.json).write_text(json.dumps(curve, indent=1))
     return 0

@@ -7,6 +7,9 @@
   scripts/demo.sh --online [--from DIR]
                                     then learning while controlling an arm with 20 % more
                                     mass, from the nominal policy (this run's, or DIR's)
+  scripts/demo.sh --online --from-nothing
+                                    learning while controlling the heavier arm from nothing:
+                                    a short excitation on it (396 samples), a first policy, the loop
   scripts/demo.sh --task swingup    the swing-up instead: [-3, 3] V, too weak to lift the arm
                                     straight up, to the upright (learn_arm_swingup.yaml), with
                                     the optimum of the task (dynamic programming) beside it
@@ -24,7 +27,9 @@
    beside them (OUT/online): per batch, samples so far, held-out one-step
    error, candidate reward, swapped or not, and the candidate's starts
    reached on the changed plant; then the last accepted policy from the 16
-   starts on the changed plant.
+   starts on the changed plant. With --from-nothing, steps 1-5 are replaced by
+   the short protocol (protocol_arm_short.yaml) on the changed arm over ROS and
+   a first policy learnt from it at the small preset: the loop starts from that.
 
 Every node it started is stopped on exit or Ctrl-C; a node that dies stops
 the demo with its name, its log and a non-zero exit.
@@ -70,10 +75,14 @@ def main(argv=None) -> int:
     ap.add_argument("--out", help="output directory (default runs/arm-<time>)")
     ap.add_argument("--online", action="store_true", help="then learning while controlling a heavier arm (step 6)")
     ap.add_argument("--from", dest="earlier", help="--online only: the nominal policy and bag of an earlier demo's OUT")
+    ap.add_argument("--from-nothing", action="store_true",
+                    help="--online only: start from a short excitation of the changed arm, not a nominal policy")
     ap.add_argument("--physics", default=HEAVIER, help=f"--online: the changed plant (default {HEAVIER})")
     args = ap.parse_args(argv)
-    if args.earlier and not args.online:
-        ap.error("--from needs --online")
+    if (args.earlier or args.from_nothing) and not args.online:
+        ap.error("--from and --from-nothing need --online")
+    if args.earlier and args.from_nothing:
+        ap.error("--from and --from-nothing exclude each other")
     if args.online and args.task != "paper":
         ap.error("--online is the paper task's (the nominal arm to pi/4, then a heavier arm)")
     protocol, config, protocol_name = TASKS[args.task]
@@ -85,13 +94,21 @@ def main(argv=None) -> int:
     share = Path(get_package_share_directory("symrl_learning")) / "config"
     preset = None if args.paper else args.preset
     t0 = time.monotonic()
-    if args.earlier:
-        earlier = Path(args.earlier).resolve()
+    if args.earlier or args.from_nothing:
         try:
-            return online(out, earlier / "learn" / "policy.json", earlier / "bag", share, args.physics, t0)
+            if args.from_nothing:
+                policy, bag = first_policy(out, share, args.physics, args.seed, args.jobs)
+            else:
+                earlier = Path(args.earlier).resolve()
+                policy, bag = earlier / "learn" / "policy.json", earlier / "bag"
+            start = "a first policy from the short protocol" if args.from_nothing else "the nominal policy"
+            return online(out, policy, bag, share, args.physics, t0, start)
         except KeyboardInterrupt:
             print("\ndemo: interrupted; every node was stopped", file=sys.stderr)
             return 130
+        except (NodeDied, TimeoutError) as err:
+            print(f"\ndemo: error: {err}", file=sys.stderr)
+            return 1
     try:
         say(f"1-2. collecting data: plant_sim (arm, lockstep) + excitation ({protocol}) + recorder")
         bag = collect(out, "arm", share / protocol, protocol_name, args.seed)
@@ -150,15 +167,29 @@ def optimum_line(cfg, results) -> str:
             f"actions and reward) {best:.2f}: {mean / best:.2f}x it")
 
 
-def online(out: Path, policy: Path, bag: Path, share: Path, physics: str, t0: float) -> int:
-    """Step 6: learning while controlling the changed arm, from the nominal policy."""
+def first_policy(out: Path, share: Path, physics: str, seed: int, jobs: int) -> tuple[Path, Path]:
+    """--from-nothing: the short protocol on the changed arm over ROS (lockstep), and a first policy from it."""
+    say(f"1-3. from nothing: the short protocol on the arm with {physics} (plant_sim, lockstep), then learning "
+        "at the small preset")
+    bag = collect(out, "arm", share / "protocol_arm_short.yaml", "arm_short", seed, physics=[physics])
+    cfg = load_config(share / "learn_arm.yaml", "small")
+    from dataclasses import replace
+
+    summary = learn([bag], replace(cfg, seed=seed), out / "learn", jobs)
+    say(f"   {summary['data']['rows']} rows learnt from; the first policy: {out / 'learn' / 'policy.json'}")
+    return out / "learn" / "policy.json", bag
+
+
+def online(out: Path, policy: Path, bag: Path, share: Path, physics: str, t0: float,
+           start: str = "the nominal policy") -> int:
+    """Step 6: learning while controlling the changed arm, from ``start`` (the policy file ``policy``)."""
     if not policy.exists() or not bag.exists():
         print(f"demo: --online needs a nominal policy and its bag: {policy}, {bag}", file=sys.stderr)
         return 2
     say(f"6. learning while controlling: the arm with {physics} (realtime), from {policy}")
     before, _, _, _ = evaluate(policy, "arm", engine="pure", duration_s=10.0, physics=[physics],
                                out=out / "online_nominal_on_changed")
-    say(f"   the nominal policy on the changed arm: {sum(r.reached for r in before)} of 16 starts")
+    say(f"   the starting policy on the changed arm: {sum(r.reached for r in before)} of 16 starts")
     starts = [json_state(s) for s in ARM.starts]
     try:
         with NodeGroup(out / "online_logs") as group:
@@ -186,7 +217,7 @@ def online(out: Path, policy: Path, bag: Path, share: Path, physics: str, t0: fl
                      f"{h.get('current_rmse_held_out', float('nan')):.3g}",
                      f"{h.get('candidate_reward', float('nan')):.4g} / {h.get('current_reward', float('nan')):.4g}",
                      h["decision"], f"{plant.get('reached', '?')} of 16", f"{h['wall_s']:.0f}"])
-    print(f"\n## Learning while controlling: arm with {physics}, from the nominal policy\n")
+    print(f"\n## Learning while controlling: arm with {physics}, from {start}\n")
     print(markdown_table(["learnt from batches", "samples", "held-out error cand. / current", "reward cand. / current",
                           "decision", "candidate on the changed arm", "relearn [s]"], rows))
     results, _, _, _ = evaluate(current, "arm", engine="pure", duration_s=10.0, physics=[physics],

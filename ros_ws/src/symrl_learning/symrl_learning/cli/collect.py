@@ -26,8 +26,9 @@ def episode_samples(protocol: Protocol) -> str:
 
 
 def collect(out: Path, plant: str, protocol: Path, protocol_name: str, seed: int, timeout_s: float = 900,
-            namespace: str = "") -> Path:
-    """Run ``protocol`` on plant_sim (in ``namespace``) and record it to ``out/bag``; the bag's path."""
+            namespace: str = "", physics=()) -> Path:
+    """Run ``protocol`` on plant_sim (in ``namespace``; ``physics``: its KEY=VALUE parameter overrides) and
+    record it to ``out/bag``; the bag's path."""
     bag = Path(out) / "bag"
     expected = episode_samples(load_protocol(protocol, seed))
     custom = [f"plant={plant}", f"protocol={protocol_name}"] + ([f"episode_samples={expected}"] if expected else [])
@@ -36,7 +37,8 @@ def collect(out: Path, plant: str, protocol: Path, protocol_name: str, seed: int
         group.start("recorder", [executable("symrl_learning", "recorder"), *ros_args(output=str(bag), custom_data=custom),
                                  *ns])
         group.start("plant_sim", [executable("symrl_plants", "plant_sim"),
-                                  *ros_args(plant=plant, mode="lockstep", wait_for_subscribers=2, lockstep_timeout=5.0),
+                                  *ros_args(plant=plant, mode="lockstep", wait_for_subscribers=2, lockstep_timeout=5.0,
+                                            **({"physics": list(physics)} if physics else {})),
                                   *ns])
         exc = group.start("excitation", [executable("symrl_learning", "excitation"),
                                          *ros_args(protocol=str(protocol), mode="lockstep", seed=seed), *ns],

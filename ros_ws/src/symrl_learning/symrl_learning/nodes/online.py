@@ -26,7 +26,7 @@ Parameters:
   out              the directory to create (required)
   batch_samples    measurements per batch (default 200: 10 s of the arm)
   data_rule        all | recent | window (default recent), ``recent_weight``
-                   (default 4.0), ``window_batches`` (default 3)
+                   (default 20.0), ``window_batches`` (default 3)
   warm_start       value iteration from the current policy's V (default true)
   warm_populations SNGP's model runs continue from the last relearn's populations
                    (out/populations.json; default true; the first relearn starts afresh)
@@ -87,8 +87,9 @@ class OnlineLearner(Recorder):
         """Parameters, checked before anything is created; returns the first batch's bag path."""
         p = {name: self.declare_parameter(name, default).value for name, default in (
             ("config", ""), ("preset", "small"), ("policy", ""), ("out", ""), ("batch_samples", 200),
-            ("data_rule", "recent"), ("recent_weight", 4.0), ("window_batches", 3), ("warm_start", True),
-            ("warm_populations", True), ("jobs", 1), ("nice", 10), ("max_batches", 0))}
+            ("data_rule", OnlineSettings.data_rule), ("recent_weight", OnlineSettings.recent_weight),
+            ("window_batches", OnlineSettings.window_batches), ("warm_start", OnlineSettings.warm_start),
+            ("warm_populations", OnlineSettings.warm_populations), ("jobs", 1), ("nice", 10), ("max_batches", 0))}
         base = self.declare_parameter("base_bags", Parameter.Type.STRING_ARRAY).value or []
         physics = self.declare_parameter("judge_physics", Parameter.Type.STRING_ARRAY).value
         starts = self.declare_parameter("starts", Parameter.Type.STRING_ARRAY).value or []

@@ -62,7 +62,11 @@ POPULATIONS = "populations.json"  # in the online learner's output folder, besid
 @dataclass(frozen=True)
 class OnlineSettings:
     data_rule: str = "recent"
-    recent_weight: float = 4.0
+    # 20: one batch of 101 samples weighs about as much as the arm's 1900-sample base recording. At 4 the base
+    # held the model near the nominal arm and, on an arm with 20 % less mass, no candidate reached more than 1 of
+    # 16 starts within 606 samples; at 20, 16/16 at 101-202 samples on both the lighter and the heavier arm
+    # (README, "Learning while controlling").
+    recent_weight: float = 20.0
     window_batches: int = 3
     warm_start: bool = True  # value iteration starts from the current policy's V (else from 0)
     warm_populations: bool = True  # SNGP's model runs continue from the last relearn's populations
