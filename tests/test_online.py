@@ -114,9 +114,9 @@ def test_relearns_beside_the_live_loop_and_swaps_what_it_accepts(rclpy_context, 
         load_policy(h["candidate"])  # every candidate kept, loadable
         assert (h["decision"] == "swapped") == accept(h)[0]
         assert h["candidate"] in policy_log if h["decision"] == "swapped" else h["candidate"] not in policy_log
-    # The tiny policy is easy to beat (measured: reward -44.58 against -44.93 on the new model,
-    # held-out error 3.7e-3 against 5.1e-2); the second batch's candidate was refused (-45.44
-    # against -45.11), the rule itself is test_the_acceptance_rule's.
+    # The tiny policy is easy to beat (measured at recent_weight 20: reward -44.54 against -49.03 on the new
+    # model, held-out error 2.2e-4 against 5.7e-2; at 4 it was -44.58 against -44.93, 3.7e-3 against 5.1e-2).
+    # The rule itself is test_the_acceptance_rule's.
     assert history[0]["decision"] == "swapped", history
     # Every sample of the loop, in order, across the batch bags (lockstep: the steps run 0, 1, 2, ...).
     batches = sorted((out / "batches").iterdir())
