@@ -35,14 +35,15 @@ def test_every_recording_holds_every_sample(ros_domain, tmp_path):
 
     def record(i):
         ns = f"/rec{i % AT_ONCE}"
-        bag = collect(tmp_path / f"run{i}", "arm", proto, "short_arm", seed=i, namespace=ns)
+        physics = ["m=0.066"] if i == 0 else []  # one heavier arm: plant_sim takes collect's physics
+        bag = collect(tmp_path / f"run{i}", "arm", proto, "short_arm", seed=i, namespace=ns, physics=physics)
         meas = read_measurements(bag, f"{ns}/measurement")
         custom = read_custom_data(bag)
         assert custom["episode_samples"] == "151,41,41"
         eps = split_episodes(meas.step, meas.y, meas.u_applied, str(bag))
         complete = check_episodes(bag, eps, custom["episode_samples"])
         # The last episode ends at its last step: nothing after it was lost.
-        return i, complete, [len(e.y) for e in eps], int(meas.step[-1])
+        return i, complete, [len(e.y) for e in eps], int(meas.step[-1]), eps[-1].y
 
     with ThreadPoolExecutor(AT_ONCE) as pool:
         # Recordings i, i + 3, ... share a namespace, so they run one after another.
@@ -50,8 +51,13 @@ def test_every_recording_holds_every_sample(ros_domain, tmp_path):
                  for lane in range(AT_ONCE)]
         results = [r for lane in lanes for r in lane.result()]
     assert len(results) == RUNS
-    bad = [r for r in results if r[1] is not True or r[3] != want[-1] - 1]
+    bad = [r[:4] for r in results if r[1] is not True or r[3] != want[-1] - 1]
     assert bad == [], bad
+    # The last free run (u = 0 from 2.0 rad) is the same on every nominal arm, and not on the heavier one.
+    free = {i: y for i, *_, y in results}
+    for i in range(2, RUNS):
+        np.testing.assert_array_equal(free[i], free[1])
+    assert np.max(np.abs(free[0] - free[1])) > 1e-3
 
 
 def test_learn_names_a_recording_that_lost_its_tail(tmp_path, capsys):

@@ -34,6 +34,11 @@ def test_paper_protocols_have_the_papers_sizes(tmp_path):
     held = np.array(arm.episodes[1].inputs)
     assert np.all(held.reshape(30, 20) == held.reshape(30, 20)[:, :1])  # held 20 steps
     assert set(arm.episodes[0].inputs) <= set(range(-5, 6))
+    # The short one (learning while controlling from nothing): the same three parts, 396 samples.
+    short = load_protocol(config / "protocol_arm_short.yaml")
+    assert [e.steps for e in short.episodes] == [99, 99] + [13] * 14
+    assert sum(e.steps + 1 for e in short.episodes) == 396
+    assert [e.reset for e in short.episodes[2:]] == [e.reset for e in arm.episodes[2:]]
     hopper = load_protocol(config / "protocol_hopper.yaml")
     assert [e.kind for e in hopper.episodes] == ["random_every_step", "random_held", "heuristic"]
     assert hopper.total_steps == 15000
