@@ -130,7 +130,7 @@ def main() -> int:
     ap.add_argument("--keep", metavar="DIR", help="keep the bags and candidates here (a new or empty directory)")
     args = ap.parse_args()
     if bool(args.policy) == bool(args.from_nothing):
-        ap.error("give --policy (adaptation) or --from-nothing N")
+        ap.error("give --policy (adaptation) or --from-nothing")
     args.max_samples = args.max_samples or (1000 if args.from_nothing else 600)
     cfg = load_config(args.config, args.preset)
     physics = parse_physics(cfg.plant, args.physics or ["m=0.066"])

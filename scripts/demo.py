@@ -42,6 +42,7 @@ import json
 import os
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
@@ -53,8 +54,8 @@ from symrl_learning.core.optimal import GridOptimum
 from symrl_learning.core.window import RegressorWindow
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.pipeline.learn import learn
-from symrl_learning.report.summary import learn_summary, results_table
-from symrl_learning.report.tables import markdown_table
+from symrl_learning.pipeline.online import read_history, running_policy
+from symrl_learning.report.summary import learn_summary, online_table, results_table
 from symrl_plants.specs import ARM, make_plant
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -115,8 +116,6 @@ def main(argv=None) -> int:
         say(f"bag written: {bag}")
         say(f"3. learning ({'paper settings' if preset is None else 'preset ' + preset})")
         cfg = load_config(share / config, preset)
-        from dataclasses import replace
-
         summary = learn([bag], replace(cfg, seed=args.seed), out / "learn", args.jobs)
         say("4. controlling plant_sim with the policy node from the 16 initial states (ROS, lockstep)")
         results, _, eval_dir, plant = evaluate(out / "learn" / "policy.json", "arm", engine="ros",
@@ -173,8 +172,6 @@ def first_policy(out: Path, share: Path, physics: str, seed: int, jobs: int) -> 
         "at the small preset")
     bag = collect(out, "arm", share / "protocol_arm_short.yaml", "arm_short", seed, physics=[physics])
     cfg = load_config(share / "learn_arm.yaml", "small")
-    from dataclasses import replace
-
     summary = learn([bag], replace(cfg, seed=seed), out / "learn", jobs)
     say(f"   {summary['data']['rows']} rows learnt from; the first policy: {out / 'learn' / 'policy.json'}")
     return out / "learn" / "policy.json", bag
@@ -207,19 +204,10 @@ def online(out: Path, policy: Path, bag: Path, share: Path, physics: str, t0: fl
     except (NodeDied, TimeoutError) as err:
         print(f"\ndemo: error: {err}", file=sys.stderr)
         return 1
-    history = [json.loads(line) for line in (out / "online" / "online.jsonl").read_text().splitlines()]
-    rows, current = [], policy
-    for h in history:
-        plant = h.get("candidate_on_plant") or {}
-        if h["decision"] == "swapped":
-            current = Path(h["candidate"])
-        rows.append([f"1-{h['batch']}", h["samples"], f"{h.get('candidate_rmse_held_out', float('nan')):.3g} / "
-                     f"{h.get('current_rmse_held_out', float('nan')):.3g}",
-                     f"{h.get('candidate_reward', float('nan')):.4g} / {h.get('current_reward', float('nan')):.4g}",
-                     h["decision"], f"{plant.get('reached', '?')} of 16", f"{h['wall_s']:.0f}"])
+    history = read_history(out / "online" / "online.jsonl")
+    current = running_policy(history, policy)
     print(f"\n## Learning while controlling: arm with {physics}, from {start}\n")
-    print(markdown_table(["learnt from batches", "samples", "held-out error cand. / current", "reward cand. / current",
-                          "decision", "candidate on the changed arm", "relearn [s]"], rows))
+    print(online_table(history, on_plant="candidate on the changed arm"))
     results, _, _, _ = evaluate(current, "arm", engine="pure", duration_s=10.0, physics=[physics],
                                 out=out / "online" / "evaluate")
     print(f"\nThe policy running at the end ({current.name}) on the changed arm:\n")

@@ -26,7 +26,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -44,8 +43,9 @@ from symrl_learning.io.learn_config import load_config
 from symrl_learning.io.policy_file import load_policy
 from symrl_learning.pipeline.evaluation import judge
 from symrl_learning.pipeline.learn import learn
+from symrl_learning.pipeline.online import read_history, running_policy
 from symrl_learning.report.plots import plot_runs
-from symrl_learning.report.summary import learn_summary
+from symrl_learning.report.summary import learn_summary, online_table
 from symrl_learning.report.tables import markdown_table
 from symrl_plants.specs import PENDULUM
 
@@ -139,25 +139,11 @@ def online(group, policy_path: Path, bag: Path, share: Path, preset: str, out: P
     group.stop(policy)
     if rc != 0:
         raise NodeDied(f"the online learner failed with status {rc}:\n{group.tail(learner)}")
-    history = [json.loads(line) for line in (out / "online.jsonl").read_text().splitlines()]
-    current = policy_path
+    history = read_history(out / "online.jsonl")
     for h in history:
-        if h["decision"] == "swapped":
-            current = Path(h["candidate"])
         print(f"[rig] online: batches 1-{h['batch']}, {h['samples']} samples: {h['decision']}", file=sys.stderr,
               flush=True)
-    return current, history
-
-
-def online_table(history) -> str:
-    body = markdown_table(
-        ["learnt from batches", "samples", "held-out error cand. / current", "reward cand. / current", "decision",
-         "relearn [s]"],
-        [[f"1-{h['batch']}", h["samples"],
-          f"{h.get('candidate_rmse_held_out', float('nan')):.3g} / {h.get('current_rmse_held_out', float('nan')):.3g}",
-          f"{h.get('candidate_reward', float('nan')):.4g} / {h.get('current_reward', float('nan')):.4g}",
-          h["decision"], f"{h['wall_s']:.0f}"] for h in history])
-    return "\n".join(["### Learning while controlling (no resets)", "", body, ""])
+    return running_policy(history, policy_path), history
 
 
 def rows(loaded, runs, tolerance, reach_s):
@@ -270,7 +256,8 @@ def main(argv=None) -> int:
         plot_runs(out / f"fig8_{label}.png", [(f"alpha0={a:.2f}", r.t, r.y[0], r.u[0]) for a, r in pick], ["alpha"],
                   reference, title=f"pendulum rig ({'emulator' if side else args.port}), {label} policy",
                   u_label="u [V]")
-    report = "\n".join([learn_summary(summary), *([online_table(history)] if history else []),
+    online_part = ["### Learning while controlling (no resets)", "", online_table(history), ""] if history else []
+    report = "\n".join([learn_summary(summary), *online_part,
                         f"## Live control through the driver ({policy_path})", "",
                         table("Discrete policy", res_d, reference), table("Continuous refinement", res_r, reference),
                         "### Driver (its last diagnostics)", "",

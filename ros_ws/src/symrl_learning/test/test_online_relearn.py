@@ -12,7 +12,15 @@ from symrl_learning.io.jsonfile import ArtifactError
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.io.populations_file import load_populations
 from symrl_learning.parallel import InlineExecutor
-from symrl_learning.pipeline.online import POPULATIONS, OnlineSettings, relearn
+from symrl_learning.pipeline.online import (
+    POPULATIONS,
+    OnlineSettings,
+    append_history,
+    read_history,
+    relearn,
+    running_policy,
+)
+from symrl_learning.report.summary import online_table
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 TINY_EPOCHS = 2  # learn_arm.yaml, preset tiny: model n_epochs
@@ -78,3 +86,20 @@ def test_a_file_that_is_not_a_populations_file_is_refused_by_field(arm, tmp_path
     bad.write_text(json.dumps({**doc, "format": "symrl.model/1"}))
     with pytest.raises(ArtifactError, match="bad.json: format: expected 'symrl.populations/1'"):
         load_populations(bad)
+
+
+def test_the_history_read_back_gives_the_policy_running_and_its_table(tmp_path):
+    path = tmp_path / "online.jsonl"
+    assert running_policy([], "start.json") == Path("start.json")
+    entries = [dict(batch=1, samples=100, decision="swapped", candidate="p/0001.json", wall_s=20.0,
+                    candidate_on_plant={"reached": 16}),
+               dict(batch=2, samples=200, decision="refused", candidate="p/0002.json", wall_s=21.0),
+               dict(batch=3, samples=300, decision="error", candidate="p/0003.json", wall_s=1.0)]
+    for e in entries:
+        append_history(path, e)
+    history = read_history(path)
+    assert [h["batch"] for h in history] == [1, 2, 3]
+    assert running_policy(history, "start.json") == Path("p/0001.json")  # refusals and errors swap nothing
+    table = online_table(history, on_plant="on the plant").splitlines()
+    assert table[0].count("|") == 8 and "| 1-1 | 100 |" in table[2] and "16 of 16" in table[2]
+    assert "? of 16" in table[3] and online_table(history).splitlines()[0].count("|") == 7

@@ -257,6 +257,17 @@ def append_history(path, entry: dict) -> None:
         os.fsync(f.fileno())
 
 
+def read_history(path) -> list[dict]:
+    """online.jsonl's decisions, in order (append_history's lines)."""
+    return [json.loads(line) for line in Path(path).read_text(encoding="utf-8").splitlines() if line.strip()]
+
+
+def running_policy(history: list[dict], start) -> Path:
+    """The policy the policy node runs after these decisions: the last swapped candidate, else ``start``."""
+    swapped = [h["candidate"] for h in history if h["decision"] == "swapped"]
+    return Path(swapped[-1] if swapped else start)
+
+
 def judge_on_plant(cfg: LearnConfig, policy_path, physics: dict) -> dict | None:
     """The policy on the plant's simulation model with ``physics`` overrides, from the spec's starts (None: no model)."""
     from symrl_learning.pipeline.evaluation import evaluate_starts  # the physical check only

@@ -33,6 +33,20 @@ def results_table(results, plant_name: str, paper_task: bool = True) -> str:
     return f"{table}\n\nSummary: {ok} of {len(rows)} starts ok.{claim}"
 
 
+def online_table(history: list[dict], on_plant: str | None = None) -> str:
+    """online.jsonl's decisions as a table; ``on_plant`` names a column of each candidate's starts reached
+    (``candidate_on_plant``, where the learner judged candidates on a plant model)."""
+    nan = float("nan")
+    header = ["learnt from batches", "samples", "held-out error cand. / current", "reward cand. / current",
+              "decision", *([on_plant] if on_plant else []), "relearn [s]"]
+    rows = [[f"1-{h['batch']}", h["samples"],
+             f"{h.get('candidate_rmse_held_out', nan):.3g} / {h.get('current_rmse_held_out', nan):.3g}",
+             f"{h.get('candidate_reward', nan):.4g} / {h.get('current_reward', nan):.4g}", h["decision"],
+             *([f"{(h.get('candidate_on_plant') or {}).get('reached', '?')} of 16"] if on_plant else []),
+             f"{h['wall_s']:.0f}"] for h in history]
+    return markdown_table(header, rows)
+
+
 def multistep_text() -> str:
     return ("RMSE of the model simulated under the recorded inputs, each prediction feeding the next "
             "regressor, from validation rows (up to 200, evenly spread; the steps after a start are "
