@@ -193,6 +193,7 @@ def main() -> int:
                                                                   "candidate_rmse_held_out", "current_rmse_held_out",
                                                                   "candidate_reward_on_current",
                                                                   "current_reward_on_current",
+                                                                  "candidate_reached_on_new", "current_reached_on_new",
                                                                   "model_start")}}
             curve.append(row)
             print(f"batch {b}: {samples} samples, held-out error {fig['candidate_rmse_held_out']:.3g} "

@@ -10,6 +10,9 @@
   scripts/demo.sh --online --from-nothing
                                     learning while controlling the heavier arm from nothing:
                                     a short excitation on it (396 samples), a first policy, the loop
+  scripts/demo.sh --online --rig    the same on the emulated pendulum rig, with no resets, as on
+                                    hardware: scripts/rig.py --online 3 (excitation, a first policy,
+                                    three batches beside the driver, then the live runs)
   scripts/demo.sh --task swingup    the swing-up instead: [-3, 3] V, too weak to lift the arm
                                     straight up, to the upright (learn_arm_swingup.yaml), with
                                     the optimum of the task (dynamic programming) beside it
@@ -40,6 +43,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
 import sys
 import time
 from dataclasses import replace
@@ -78,8 +82,16 @@ def main(argv=None) -> int:
     ap.add_argument("--from", dest="earlier", help="--online only: the nominal policy and bag of an earlier demo's OUT")
     ap.add_argument("--from-nothing", action="store_true",
                     help="--online only: start from a short excitation of the changed arm, not a nominal policy")
-    ap.add_argument("--physics", default=HEAVIER, help=f"--online: the changed plant (default {HEAVIER})")
+    ap.add_argument("--physics", help=f"--online: the changed plant (default {HEAVIER})")
+    ap.add_argument("--rig", action="store_true", help="--online only: on the emulated pendulum rig (scripts/rig.py)")
     args = ap.parse_args(argv)
+    if args.rig:
+        if not args.online or args.earlier or args.from_nothing or args.physics or args.task != "paper":
+            ap.error("--rig goes with --online alone (and --preset, --paper, --seed, --jobs, --out)")
+        return subprocess.call([sys.executable, str(ROOT / "scripts" / "rig.py"), "--online", "3",
+                                "--preset", "paper" if args.paper else args.preset, "--seed", str(args.seed),
+                                "--jobs", str(args.jobs), *(["--out", args.out] if args.out else [])])
+    args.physics = args.physics or HEAVIER
     if (args.earlier or args.from_nothing) and not args.online:
         ap.error("--from and --from-nothing need --online")
     if args.earlier and args.from_nothing:

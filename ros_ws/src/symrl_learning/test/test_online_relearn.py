@@ -92,7 +92,8 @@ def test_the_history_read_back_gives_the_policy_running_and_its_table(tmp_path):
     path = tmp_path / "online.jsonl"
     assert running_policy([], "start.json") == Path("start.json")
     entries = [dict(batch=1, samples=100, decision="swapped", candidate="p/0001.json", wall_s=20.0,
-                    candidate_on_plant={"reached": 16}),
+                    candidate_reward=-70.0, candidate_reached_on_new=16, model_check_starts=16,
+                    candidate_on_plant={"reached": 16, "starts": 16}),
                dict(batch=2, samples=200, decision="refused", candidate="p/0002.json", wall_s=21.0),
                dict(batch=3, samples=300, decision="error", candidate="p/0003.json", wall_s=1.0)]
     for e in entries:
@@ -101,5 +102,5 @@ def test_the_history_read_back_gives_the_policy_running_and_its_table(tmp_path):
     assert [h["batch"] for h in history] == [1, 2, 3]
     assert running_policy(history, "start.json") == Path("p/0001.json")  # refusals and errors swap nothing
     table = online_table(history, on_plant="on the plant").splitlines()
-    assert table[0].count("|") == 8 and "| 1-1 | 100 |" in table[2] and "16 of 16" in table[2]
-    assert "? of 16" in table[3] and online_table(history).splitlines()[0].count("|") == 7
+    assert table[0].count("|") == 9 and "| 1-1 | 100 |" in table[2] and "| 16 / - of 16 |" in table[2]
+    assert "| 16 of 16 |" in table[2] and "? of ?" in table[3] and online_table(history).splitlines()[0].count("|") == 8

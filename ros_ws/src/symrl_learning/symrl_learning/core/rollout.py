@@ -39,10 +39,12 @@ class Rollout:
 
 
 class ModelPlant:
-    """The symbolic process model as the plant: its state is the regressor xi_k."""
+    """The symbolic process model as the plant: its state is the regressor xi_k.
 
-    def __init__(self, layout: NarxLayout, model, ts: float = 1.0):
-        self.layout, self.model, self.ts = layout, model, ts
+    ``name``: the plant it models (evaluation.judge reads that plant's criterion)."""
+
+    def __init__(self, layout: NarxLayout, model, ts: float = 1.0, name: str = ""):
+        self.layout, self.model, self.ts, self.name = layout, model, ts, name
 
     def start(self, initial_outputs) -> np.ndarray:
         """At rest at each start's outputs under u = 0."""

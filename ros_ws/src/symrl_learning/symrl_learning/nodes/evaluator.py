@@ -10,7 +10,13 @@ The policy node and a recorder capturing the run are started as processes.
 An ``Evaluator`` node in this process then makes each run:
 
 - from a reset: it calls the plant's ``reset`` service with the start state
-  and collects the episode that follows (steps 0..n);
+  and collects the episode that follows (steps 0..n). It listens to the
+  measurements only for the episode: a lockstep plant runs on between episodes
+  as fast as the policy answers (the hopper: about 1000 samples/s), and a
+  listener that had to read all of those fell behind by its queue's depth on a
+  loaded machine and lost the next reset's step 0 (CI: "0 of 5001 samples
+  came"). An episode that stops growing (a lost sample) is tried again from a
+  new reset, up to ``ATTEMPTS`` times;
 - free (a rig that cannot be reset): it stops the policy node and answers the
   plant's measurements with the safe input for ``rest_s`` seconds, so the plant
   comes to rest where it rests on its own (a pendulum hanging down), starts the
@@ -22,12 +28,14 @@ the pure engine's are.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from symrl_msgs.msg import Command, Measurement
 from symrl_msgs.srv import Reset
@@ -37,20 +45,40 @@ from symrl_common.processes import NodeGroup, executable, ros_args
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_ALL_QOS
 from symrl_learning.core.rollout import Rollout
 
+ATTEMPTS = 3  # resets to one start before an episode that keeps losing samples is an error
+STALL_S = 5.0  # an episode that has not grown for this long while samples come has lost one
+SILENCE_S = 60.0  # from a reset: no sample at all for this long is an error (a slow loop is not)
+
+
+class Stalled(TimeoutError):
+    pass
+
 
 class Evaluator(Node):
-    def __init__(self, namespace: str = "", safe_u: float = 0.0, **kwargs):
+    def __init__(self, namespace: str = "", safe_u: float = 0.0, listen: bool = True, **kwargs):
+        """``listen``: hear the measurements from the start (free runs); else only during episodes from a
+        reset (``run_from_reset``)."""
         super().__init__("evaluate", namespace=namespace or "", **kwargs)
         self.safe_u = float(safe_u)
         self.episode: list = []
         self.mode = None  # None: not recording; "reset": from step 0; "free": from the policy's first answer
         self.resting = False
         self.policy_answered = False
-        self.create_subscription(Measurement, "measurement", self.on_measurement, MEASUREMENT_ALL_QOS)
+        self.measurements = self.listen() if listen else None
         self.create_subscription(Command, "command", self.on_command, 100)
         self.command_pub = self.create_publisher(Command, "command", COMMAND_QOS)
         self.reset_client = self.create_client(Reset, "reset")
         self.heard = 0
+        # Its own executor: the node spins itself (spin_until), in whatever context it was made in.
+        self.executor_ = SingleThreadedExecutor(context=self.context)
+        self.executor_.add_node(self)
+
+    def destroy_node(self):
+        self.executor_.shutdown()
+        super().destroy_node()
+
+    def listen(self):
+        return self.create_subscription(Measurement, "measurement", self.on_measurement, MEASUREMENT_ALL_QOS)
 
     def on_measurement(self, msg: Measurement) -> None:
         self.heard += 1
@@ -72,23 +100,73 @@ class Evaluator(Node):
             self.policy_answered = True
             self.resting = False  # the policy answers now
 
-    def spin_until(self, done, timeout_s: float, what: str, check=lambda: None) -> None:
+    def spin_until(self, done, timeout_s: float, what, check=lambda: None) -> None:
+        """Spin until done(); TimeoutError(what, or what()) after timeout_s."""
         deadline = time.monotonic() + timeout_s
         while not done():
-            rclpy.spin_once(self, timeout_sec=0.05)
+            self.executor_.spin_once(timeout_sec=0.05)
             check()
             if time.monotonic() > deadline:
-                raise TimeoutError(what)
+                raise TimeoutError(what() if callable(what) else what)
 
-    def _record(self, n_steps: int, timeout_s: float, check):
-        self.spin_until(lambda: len(self.episode) > n_steps, timeout_s,
-                        f"{len(self.episode)} of {n_steps + 1} samples came", check)
-        self.mode = None
+    def _record(self, n_steps: int, timeout_s: float, check, stall_s: float | None = None):
+        """The episode's first n + 1 samples.
+
+        Free runs (no ``stall_s``): within ``timeout_s``. From a reset: as long as samples come, since a
+        loaded machine slows a lockstep loop down without stopping it (a hopper episode took over 90 s
+        beside three busy processes); TimeoutError after ``timeout_s`` without a sample, Stalled after
+        ``stall_s`` of samples that do not extend the episode (one was lost)."""
+        now = time.monotonic()
+        seen = {"len": len(self.episode), "heard": self.heard, "grew": now, "heard_at": now}
+
+        def came() -> str:
+            return f"{len(self.episode)} of {n_steps + 1} samples came"
+
+        def watch():
+            check()
+            if stall_s is None:
+                return
+            now = time.monotonic()
+            if self.heard != seen["heard"]:
+                seen.update(heard=self.heard, heard_at=now)
+            if len(self.episode) != seen["len"]:
+                seen.update(len=len(self.episode), grew=now)
+            if now - seen["heard_at"] > timeout_s:
+                raise TimeoutError(f"{came()}, then none for {timeout_s:.0f} s")
+            if seen["heard_at"] > seen["grew"] and now - seen["grew"] > stall_s:
+                raise Stalled(f"{came()}, then a gap")
+
+        try:
+            self.spin_until(lambda: len(self.episode) > n_steps, timeout_s if stall_s is None else math.inf,
+                            came, watch)
+        finally:
+            self.mode = None
         ep = self.episode[: n_steps + 1]
         return np.array([m.y for m in ep]), np.array([m.u_applied for m in ep[1:]])
 
-    def run_from_reset(self, x0, n_steps: int, timeout_s: float, check=lambda: None):
-        """y (n+1, n_out) and u_applied (n,) of the episode after a reset to x0."""
+    def run_from_reset(self, x0, n_steps: int, timeout_s: float, check=lambda: None, stall_s: float = STALL_S):
+        """y (n+1, n_out) and u_applied (n,) of the episode after a reset to x0 (``ATTEMPTS`` tries)."""
+        for attempt in range(1, ATTEMPTS + 1):
+            own = self.measurements is None
+            if own:  # hear this episode only (the module's docstring says why)
+                self.measurements = self.listen()
+                heard = self.heard
+                try:  # matched once a sample comes; a plant that sends none is reset anyway
+                    self.spin_until(lambda: self.heard > heard, 5.0, "", check)
+                except TimeoutError:
+                    pass
+            try:
+                return self._reset_and_record(x0, n_steps, timeout_s, check, stall_s)
+            except Stalled as err:
+                if attempt == ATTEMPTS:
+                    raise TimeoutError(f"start {list(x0)}: {err}, in each of {ATTEMPTS} resets") from None
+                self.get_logger().warn(f"start {list(x0)}: {err}; resetting again ({attempt + 1}/{ATTEMPTS})")
+            finally:
+                if own:
+                    self.destroy_subscription(self.measurements)
+                    self.measurements = None
+
+    def _reset_and_record(self, x0, n_steps: int, timeout_s: float, check, stall_s: float):
         self.episode.clear()
         self.mode = "reset"
         outcome = {}
@@ -101,7 +179,7 @@ class Evaluator(Node):
         if not outcome["res"].success:
             self.mode = None
             raise RuntimeError(f"reset to {list(x0)} refused: {outcome['res'].message}")
-        return self._record(n_steps, timeout_s, check)
+        return self._record(n_steps, timeout_s, check, stall_s)
 
     def run_free(self, n_steps: int, timeout_s: float, start_policy, check=lambda: None):
         """The same, from wherever the plant is when the (re)started policy node first answers."""
@@ -128,7 +206,7 @@ def run_on_ros(loaded, plant_name: str, ts: float, starts, n_steps: int, out: Pa
     ns = ["-r", f"__ns:={namespace}"] if namespace else []
     policy_cmd = [executable("symrl_learning", "policy"),
                   *ros_args(policy=loaded.path, plant=plant_name, refine=refine, start_at_rest=start_at_rest), *ns]
-    timeout = 60 + n_steps * ts * 3
+    timeout = 60 + n_steps * ts * 3  # a free run's whole run
     with NodeGroup(out / "logs") as group:
         group.start("recorder", [executable("symrl_learning", "recorder"),
                                  *ros_args(output=str(bag), custom_data=[f"plant={plant_name}", "protocol=evaluate"]),
@@ -140,7 +218,7 @@ def run_on_ros(loaded, plant_name: str, ts: float, starts, n_steps: int, out: Pa
                                       *ros_args(plant=plant_name, mode=mode, wait_for_subscribers=3,
                                                 lockstep_timeout=2.0, physics=list(physics) or [""])])
         rclpy.init()
-        node = Evaluator(namespace)
+        node = Evaluator(namespace, listen=bool(free_runs))
         ys, us = [], []
         try:
             if free_runs:
@@ -165,7 +243,7 @@ def run_on_ros(loaded, plant_name: str, ts: float, starts, n_steps: int, out: Pa
                                 f"no reset service at {node.reset_client.srv_name} within 30 s"
                                 + (" (a plant that cannot be reset: use free runs)" if attach else ""), group.check)
                 for i, x0 in enumerate(starts):
-                    y, u = node.run_from_reset(x0, n_steps, timeout, group.check)
+                    y, u = node.run_from_reset(x0, n_steps, SILENCE_S, group.check)
                     ys.append(y)
                     us.append(u)
                     print(f"[evaluate] ros: start {i + 1}/{len(starts)} done", file=sys.stderr, flush=True)

@@ -1,7 +1,7 @@
 """A policy judged in closed loop from a set of initial states: the pure engine. No ROS.
 
 ``evaluate_starts`` runs the policy on a plant's simulation model from each
-start (core/rollout.py: the decision rule of the policy node, so a lockstep
+start (``evaluate_on_model``: on a symbolic model, from starts at rest) (core/rollout.py: the decision rule of the policy node, so a lockstep
 run over ROS gives the same trajectory) and ``judge`` turns any closed-loop
 record (from this engine or read back from ROS) into per-start figures by the
 plant's criterion: reach the reward's reference within ``reach_within_s`` and
@@ -15,7 +15,7 @@ import numpy as np
 
 from symrl_learning.core.narx import NarxLayout
 from symrl_learning.core.policy import Decisions, Greedy, GreedyPolicy
-from symrl_learning.core.rollout import PhysicalPlant, Rollout, rewards_along, rollout
+from symrl_learning.core.rollout import ModelPlant, PhysicalPlant, Rollout, rewards_along, rollout
 from symrl_learning.report.metrics import StartResult, keeps_hopping, settle_time, steady_state_error
 from symrl_plants.heuristics import hopper_heuristic
 from symrl_plants.specs import spec_of
@@ -77,3 +77,14 @@ def evaluate_starts(plant, policy: GreedyPolicy, starts, duration_s: float, tole
     if spec is not None and spec.baseline is not None:
         baseline = rollout(sim, BASELINES[spec.baseline](), starts, n, at_rest=True, keep_state=False)
     return judge(plant, policy, starts, run, tolerance, reach_within_s, baseline), run
+
+
+def evaluate_on_model(plant_name: str, ts: float, model, policy: GreedyPolicy, starts, duration_s: float,
+                      tolerance: float = 0.1, reach_within_s: float = 5.0) -> list[StartResult]:
+    """The plant's criterion (``judge``) on a symbolic ``model`` of it: the policy from each start (outputs,
+    at rest), as selection runs it. It needs no simulator, so it serves a rig too; unlike the selection
+    reward, it sees a limit cycle just wider than the tolerance (README, "Learning while controlling")."""
+    plant = ModelPlant(policy.layout, model, ts, plant_name)
+    run = rollout(plant, Greedy(policy), starts, int(round(duration_s / ts)), plant_delay=policy.input_delay,
+                  at_rest=True, keep_state=False)
+    return judge(plant, policy, starts, run, tolerance, reach_within_s)

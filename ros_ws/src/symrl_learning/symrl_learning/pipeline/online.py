@@ -16,7 +16,9 @@ One relearn, after each batch of closed-loop samples:
 4. the candidate written as ``policies/NNNN.json`` (atomically), and judged by
    ``accept``: finite, a better selection reward on the new model than the
    current policy gets on that model, a one-step error on the held-out rows
-   no worse than the current model's, and, on the current model, a reward no
+   no worse than the current model's, on the new model the reference reached
+   from no fewer starts than the current policy reaches it from (the physical
+   check's criterion, on the model), and, on the current model, a reward no
    worse than ``SECOND_OPINION_FACTOR`` times the current policy's there.
 
 The node that runs this beside the plant is nodes/online.py; the relearn runs
@@ -40,6 +42,7 @@ from symrl_learning.io.jsonfile import ArtifactError
 from symrl_learning.io.learn_config import LearnConfig
 from symrl_learning.io.policy_file import load_policy, policy_to_dict, save_policy
 from symrl_learning.io.populations_file import differing_settings, load_populations, save_populations
+from symrl_learning.pipeline.evaluation import evaluate_on_model, evaluate_starts
 from symrl_learning.pipeline.learn import (
     LearnError,
     fit_process_model,
@@ -50,6 +53,7 @@ from symrl_learning.pipeline.learn import (
 )
 from symrl_learning.pipeline.value_search import symbolic_score
 from symrl_learning.sngp.model import SymbolicExpression
+from symrl_plants.specs import spec_of
 
 # all: every sample alike; recent: batch samples weighted up (``recent_weight``) against
 # the base recording; window: only the last ``window_batches`` batches, no base.
@@ -165,9 +169,11 @@ def relearn(cfg: LearnConfig, base_bags, batch_bags, current_path, out_dir, inde
     candidate = load_policy(path)  # exactly what the policy node will load
     figures = {"batch": index, "candidate": str(path), "candidate_reward": selection["cumulative_reward"],
                "candidate_rmse_held_out": one_step_rmse(candidate.policy.model, held_out), **info,
-               "model_start": model_start}
+               "model_start": model_start, "model_check_starts": len(cfg.selection_outputs),
+               "candidate_reached_on_new": reached_on_model(cfg, candidate.policy, model)}
     if current is not None:
         figures.update(current=str(current_path),
+                       current_reached_on_new=reached_on_model(cfg, current.policy, model),
                        current_reward=symbolic_score(current.policy, cfg.selection_outputs, cfg.selection_horizon,
                                                      plant_model=model),
                        current_rmse_held_out=one_step_rmse(current.policy.model, held_out),
@@ -179,6 +185,14 @@ def relearn(cfg: LearnConfig, base_bags, batch_bags, current_path, out_dir, inde
                                                                 cfg.selection_horizon, current.policy.model))
     figures["relearn_s"] = time.monotonic() - t0
     return figures
+
+
+def reached_on_model(cfg: LearnConfig, policy, model) -> int:
+    """From how many selection starts ``policy`` reaches the reference on ``model`` by the physical check's
+    criterion (its duration, tolerance and reach time)."""
+    results = evaluate_on_model(cfg.plant, cfg.ts, model, policy, cfg.selection_outputs, cfg.check_duration_s,
+                                cfg.check_tolerance, cfg.check_reach_within_s)
+    return sum(r.reached for r in results)
 
 
 def previous_populations(path: Path, search, cfg: LearnConfig) -> tuple[dict | None, str]:
@@ -222,6 +236,14 @@ def accept(figures: dict) -> tuple[bool, str]:
         return False, f"selection reward {reward:.4g} not better than the current policy's {cur_reward:.4g} on the new model"
     if rmse > cur_rmse:
         return False, f"one-step error on the held-out rows {rmse:.3g} worse than the current model's {cur_rmse:.3g}"
+    # A limit cycle a little wider than the tolerance costs the selection reward almost nothing: such a
+    # candidate scored -84.24 against -85.11 on the new model and reached 0 of 16 starts on the plant and on
+    # its own model, where the current policy reached 16 (README, "Learning while controlling").
+    reached, cur_reached = figures.get("candidate_reached_on_new"), figures.get("current_reached_on_new")
+    if reached is not None and cur_reached is not None and reached < cur_reached:
+        n = figures.get("model_check_starts", "the")
+        return False, (f"on the new model the candidate reaches the reference from {reached} of {n} starts, "
+                       f"the current policy from {cur_reached}")
     # The second opinion: a model fitted where the closed loop has been (near the reference) can be wrong
     # everywhere else, and its policy with it; on the current model such a policy scored -2.3e8 where the
     # current one scored -46 (README, "### online", the data rule window). Lenient: the current model may
@@ -233,7 +255,9 @@ def accept(figures: dict) -> tuple[bool, str]:
             score = f"{second:.4g}" if finite(second) else "no finite reward"
             return False, (f"on the current model the candidate scores {score}, beyond "
                            f"{SECOND_OPINION_FACTOR:g}x the current policy's {own:.4g} there")
-    return True, (f"reward {reward:.4g} > {cur_reward:.4g} on the new model, held-out error {rmse:.3g} <= {cur_rmse:.3g}")
+    starts = "" if reached is None or cur_reached is None else f", starts reached {reached} >= {cur_reached}"
+    return True, (f"reward {reward:.4g} > {cur_reward:.4g} on the new model, held-out error {rmse:.3g} <= {cur_rmse:.3g}"
+                  f"{starts}")
 
 
 def _finite(v):
@@ -270,9 +294,6 @@ def running_policy(history: list[dict], start) -> Path:
 
 def judge_on_plant(cfg: LearnConfig, policy_path, physics: dict) -> dict | None:
     """The policy on the plant's simulation model with ``physics`` overrides, from the spec's starts (None: no model)."""
-    from symrl_learning.pipeline.evaluation import evaluate_starts  # the physical check only
-    from symrl_plants.specs import spec_of
-
     spec = spec_of(cfg.plant)
     if spec is None or spec.model is None:
         return None

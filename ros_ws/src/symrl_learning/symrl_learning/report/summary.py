@@ -38,12 +38,21 @@ def online_table(history: list[dict], on_plant: str | None = None) -> str:
     (``candidate_on_plant``, where the learner judged candidates on a plant model)."""
     nan = float("nan")
     header = ["learnt from batches", "samples", "held-out error cand. / current", "reward cand. / current",
-              "decision", *([on_plant] if on_plant else []), "relearn [s]"]
+              "starts on the new model cand. / current", "decision", *([on_plant] if on_plant else []),
+              "relearn [s]"]
+
+    def on_model(h):
+        return (f"{h.get('candidate_reached_on_new', '?')} / {h.get('current_reached_on_new', '-')} "
+                f"of {h.get('model_check_starts', '?')}") if "candidate_reward" in h else ""
+
+    def plant(h):
+        p = h.get("candidate_on_plant") or {}
+        return f"{p.get('reached', '?')} of {p.get('starts', '?')}"
+
     rows = [[f"1-{h['batch']}", h["samples"],
              f"{h.get('candidate_rmse_held_out', nan):.3g} / {h.get('current_rmse_held_out', nan):.3g}",
-             f"{h.get('candidate_reward', nan):.4g} / {h.get('current_reward', nan):.4g}", h["decision"],
-             *([f"{(h.get('candidate_on_plant') or {}).get('reached', '?')} of 16"] if on_plant else []),
-             f"{h['wall_s']:.0f}"] for h in history]
+             f"{h.get('candidate_reward', nan):.4g} / {h.get('current_reward', nan):.4g}", on_model(h),
+             h["decision"], *([plant(h)] if on_plant else []), f"{h['wall_s']:.0f}"] for h in history]
     return markdown_table(header, rows)
 
 
