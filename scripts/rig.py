@@ -6,11 +6,14 @@
   python scripts/rig.py --port /dev/ttyACM0     # a real rig (live control from rest only)
   python scripts/rig.py --preset tiny --control-s 3 --starts 2   # quick check
   python scripts/rig.py --online 3              # then learning while controlling, 3 batches
+  python scripts/rig.py --task swingup          # the swing-up: [-3, 3] V to the upright (issue 15)
 
 1. 30 s of random excitation among 11 levels over [-5, 5] V through the driver
-   (realtime, no reset: hardware cannot be teleported), recorded to OUT/bag;
+   (realtime, no reset: hardware cannot be teleported), recorded to OUT/bag
+   (--task swingup: protocol_pendulum_swingup.yaml, 55 s over [-3, 3] V);
 2. learning with config/learn_pendulum.yaml (600 samples, 400 train / 200
-   validation in the paper) into OUT/learn;
+   validation in the paper; --task swingup: learn_pendulum_swingup.yaml, to the
+   upright) into OUT/learn;
 2b. with --online N: the policy node (10 % exploration) and the online learner
    beside the driver for N batches of --batch-samples samples each, with no
    reset and no placed start (as on hardware: the policy's own motion only),
@@ -19,7 +22,9 @@
 3. live closed-loop control with the policy node through the driver: from rest
    (alpha_0 = 0) and, on the emulator, from the placed starts alpha_0 = -pi and
    the 16 evenly spaced angles; once with the discrete policy and once with the
-   continuous refinement;
+   continuous refinement; a start counts when it reaches the reference within
+   5 s (the swing-up: 10 s) and stays within 0.1 rad (wrapped: the upright is
+   pi or -pi alike);
 4. a report (OUT/report.md, results.json, plots like Fig. 8).
 """
 
@@ -37,7 +42,9 @@ import numpy as np
 from ament_index_python.packages import get_package_share_directory
 
 from symrl_common.processes import NodeDied, NodeGroup, executable, ros_args
+from symrl_learning.core.optimal import GridOptimum
 from symrl_learning.core.rollout import Rollout
+from symrl_learning.io.excitation_protocol import load_protocol
 from symrl_learning.io.jsonfile import write_json_atomic
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.io.policy_file import load_policy
@@ -47,8 +54,15 @@ from symrl_learning.pipeline.online import read_history, running_policy
 from symrl_learning.report.plots import plot_runs
 from symrl_learning.report.summary import learn_summary, online_table
 from symrl_learning.report.tables import markdown_table
-from symrl_plants.specs import PENDULUM
+from symrl_pendulum_driver.emulated_device import EmulatorParams, emulated_physics
+from symrl_plants.specs import PENDULUM, make_plant
 
+# --task: (learn config, excitation protocol), both in symrl_learning's config folder, and the seconds within
+# which a live run must reach the reference (and stay within TOLERANCE): the paper's 5, the swing-up's 10 (the
+# arm's learn_arm_swingup.yaml). The rig has no simulation model, so its configs have no physical_check.
+TASKS = {"paper": ("learn_pendulum.yaml", "protocol_pendulum.yaml", 5.0),
+         "swingup": ("learn_pendulum_swingup.yaml", "protocol_pendulum_swingup.yaml", 10.0)}
+TOLERANCE = 0.1  # rad
 DRIVER_FIGURES = ("latency_p50_ms", "latency_p99_ms", "latency_max_ms", "latency_samples", "frame_rate_hz",
                   "lost_frames", "crc_errors", "host_watchdog_trips", "device_watchdog_trips")
 
@@ -125,11 +139,11 @@ def control(group, listener, policy_path, starts, seconds, refine, side) -> list
     return out
 
 
-def online(group, policy_path: Path, bag: Path, share: Path, preset: str, out: Path, batches: int,
+def online(group, policy_path: Path, bag: Path, config: Path, preset: str, out: Path, batches: int,
            batch_samples: int, seed: int) -> tuple[Path, list]:
     """Step 2b: learning while controlling the rig, no resets; (the policy running at the end, the history)."""
     learner = group.start("online", [executable("symrl_learning", "online"), *ros_args(
-        config=str(share / "learn_pendulum.yaml"), preset="" if preset == "paper" else preset,
+        config=str(config), preset="" if preset == "paper" else preset,
         policy=str(policy_path), base_bags=[str(bag)],
         out=str(out), batch_samples=batch_samples, max_batches=batches, seed=seed)], expect_exit=True)
     policy = group.start("policy_online", [executable("symrl_learning", "policy"),
@@ -155,7 +169,7 @@ def rows(loaded, runs, tolerance, reach_s):
     return res
 
 
-def table(title, res, reference) -> str:
+def table(title, res, reference, reach_s: float, paper: bool) -> str:
     body = markdown_table(
         ["alpha_0", "reach & stay [s]", "steady-state error [rad]", "cumulative reward", "ok"],
         [[f"{r['alpha0']:.3f}", "never" if r["settle_time"] is None else f"{r['settle_time']:.2f}",
@@ -164,14 +178,29 @@ def table(title, res, reference) -> str:
     ok = sum(r["reached"] for r in res)
     sse = np.median([r["steady_state_error"] for r in res])
     return "\n".join([f"### {title}", "", body, "",
-                      f"{ok} of {len(res)} starts reach {reference:.4g} rad within 5 s; median steady-state error "
-                      f"{sse:.3f} rad (paper, real rig: 0.1 rad with the discrete policy)", ""])
+                      f"{ok} of {len(res)} starts reach {reference:.4g} rad within {reach_s:g} s; median steady-state "
+                      f"error {sse:.3f} rad" + (" (paper, real rig: 0.1 rad with the discrete policy)" if paper else ""),
+                      ""])
+
+
+def optimum_line(cfg, res, seconds: float) -> str:
+    """The live runs' mean return beside the optimum of the emulator's pendulum from the same starts: dynamic
+    programming on its true state (core/optimal.py), the same actions and reward, without the rig's actuation
+    delay or the emulator's noise, so a bound that a controller on the rig cannot quite reach."""
+    plant = make_plant("arm", **emulated_physics(EmulatorParams()))
+    optimum = GridOptimum(plant, cfg.reward, cfg.actions, int(round(seconds / PENDULUM.ts)))
+    best = optimum.runs([[r["alpha0"], 0.0] for r in res]).mean_return
+    mean = float(np.mean([r["cumulative_reward"] for r in res]))
+    return (f"mean return {mean:.2f}; the optimum (dynamic programming on the emulator's pendulum, no delay) "
+            f"{best:.2f}: {mean / best:.2f}x it")
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--port", help="a real rig's serial port; default: start the emulator")
-    ap.add_argument("--preset", default="demo", help="preset of learn_pendulum.yaml ('paper' for the paper's settings)")
+    ap.add_argument("--task", choices=sorted(TASKS), default="paper",
+                    help="paper: to pi/4 over [-5, 5] V (default); swingup: [-3, 3] V to the upright")
+    ap.add_argument("--preset", default="demo", help="preset of the task's learn config ('paper': its own settings)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--control-s", type=float, default=10.0, help="seconds of live control per start")
@@ -191,6 +220,9 @@ def main(argv=None) -> int:
         return 2
     out.mkdir(parents=True)
     share = Path(get_package_share_directory("symrl_learning")) / "config"
+    config, protocol = (share / name for name in TASKS[args.task][:2])
+    reach_s = TASKS[args.task][2]
+    planned = load_protocol(protocol)
     t0 = time.monotonic()
     side = None
     listener = None
@@ -209,11 +241,14 @@ def main(argv=None) -> int:
                 port = str(link)
             bag = out / "bag"
             rec = group.start("recorder", [executable("symrl_learning", "recorder"),
-                                           *ros_args(output=str(bag), custom_data=["plant=pendulum", "protocol=pendulum_paper"])])
+                                           *ros_args(output=str(bag), custom_data=["plant=pendulum",
+                                                                                   f"protocol={planned.name}"])])
             group.start("driver", [executable("symrl_pendulum_driver", "driver"), *ros_args(port=port)])
-            print("[rig] 1. 30 s of random excitation through the driver", file=sys.stderr, flush=True)
+            seconds = planned.total_steps * PENDULUM.ts
+            print(f"[rig] 1. {seconds:.0f} s of excitation through the driver ({protocol.name})", file=sys.stderr,
+                  flush=True)
             exc = group.start("excitation", [executable("symrl_learning", "excitation"),
-                                             *ros_args(protocol=str(share / "protocol_pendulum.yaml"), mode="realtime",
+                                             *ros_args(protocol=str(protocol), mode="realtime",
                                                        seed=args.seed, timeout=10.0)], expect_exit=True)
             rc = group.wait(exc, timeout_s=180)
             if rc != 0:
@@ -221,13 +256,13 @@ def main(argv=None) -> int:
             group.stop(rec)
             print("[rig] 2. learning", file=sys.stderr, flush=True)
             preset = None if args.preset == "paper" else args.preset
-            cfg = replace(load_config(share / "learn_pendulum.yaml", preset), seed=args.seed)
+            cfg = replace(load_config(config, preset), seed=args.seed)
             summary = learn([bag], cfg, out / "learn", args.jobs)
             policy_path = out / "learn" / "policy.json"
             history = []
             if args.online:
                 print(f"[rig] 2b. {args.online} batches of learning while controlling", file=sys.stderr, flush=True)
-                policy_path, history = online(group, policy_path, bag, share, args.preset, out / "online",
+                policy_path, history = online(group, policy_path, bag, config, args.preset, out / "online",
                                               args.online, args.batch_samples, args.seed)
             loaded = load_policy(policy_path)
             starts = [0.0] if side is None else [s[0] for s in PENDULUM.starts]
@@ -248,9 +283,15 @@ def main(argv=None) -> int:
         if side is not None:
             side.close()
     driver = {k: listener.driver.get(k) for k in DRIVER_FIGURES}
-    res_d = rows(loaded, discrete, 0.1, 5.0)
-    res_r = rows(loaded, refined, 0.1, 5.0)
+    res_d = rows(loaded, discrete, TOLERANCE, reach_s)
+    res_r = rows(loaded, refined, TOLERANCE, reach_s)
     reference = loaded.policy.reward.spec.reference
+    optimum = []
+    if args.task == "swingup" and side is not None and not args.emulator_arg:  # the emulator's own physics
+        optimum = [f"{label}: {optimum_line(cfg, res, args.control_s)}" for label, res in
+                   (("discrete", res_d), ("refined", res_r))] + [""]
+        for line in optimum[:-1]:
+            print(f"[rig] {line}", file=sys.stderr, flush=True)
     for label, runs in (("discrete", discrete), ("refined", refined)):
         pick = [r for r in runs if r[0] in (0.0, -math.pi)] or runs[:1]
         plot_runs(out / f"fig8_{label}.png", [(f"alpha0={a:.2f}", r.t, r.y[0], r.u[0]) for a, r in pick], ["alpha"],
@@ -259,7 +300,9 @@ def main(argv=None) -> int:
     online_part = ["### Learning while controlling (no resets)", "", online_table(history), ""] if history else []
     report = "\n".join([learn_summary(summary), *online_part,
                         f"## Live control through the driver ({policy_path})", "",
-                        table("Discrete policy", res_d, reference), table("Continuous refinement", res_r, reference),
+                        *(table(title, res, reference, reach_s, args.task == "paper")
+                          for title, res in (("Discrete policy", res_d), ("Continuous refinement", res_r))),
+                        *optimum,
                         "### Driver (its last diagnostics)", "",
                         ", ".join(f"{k} {v}" for k, v in driver.items()), "",
                         f"Total time {time.monotonic() - t0:.0f} s. Bag {out / 'bag'}; artifacts {out / 'learn'}; "

@@ -60,6 +60,14 @@ class EmulatorParams:
             raise ValueError("pwm_levels must be >= 1 and v_max > 0")
 
 
+def emulated_physics(prm: EmulatorParams) -> dict:
+    """The emulator's pendulum as overrides of the arm's parameters (symrl_plants' ArmPlant)."""
+    nominal = make_plant("arm")
+    overrides = dict(m=nominal.m * prm.mass_scale, c=nominal.c * prm.friction_scale)
+    overrides.update(prm.plant_overrides)
+    return overrides
+
+
 @dataclass
 class Command:
     voltage: float
@@ -77,9 +85,7 @@ class EmulatedDevice:
         self.params = params or EmulatorParams()
         self.params.check()
         prm = self.params
-        nominal = make_plant("arm")
-        overrides = dict(m=nominal.m * prm.mass_scale, c=nominal.c * prm.friction_scale)
-        overrides.update(prm.plant_overrides)
+        overrides = emulated_physics(prm)
         # One RK4 step per control-loop period, the simulator's own step size (5 ms).
         self.plant = make_plant(
             "arm", ts=prm.loop_us * 1e-6, substeps=1, u_min=-prm.v_max, u_max=prm.v_max, **overrides
