@@ -1,8 +1,9 @@
 """A policy judged in closed loop from a set of initial states: the pure engine. No ROS.
 
 ``evaluate_starts`` runs the policy on a plant's simulation model from each
-start (``evaluate_on_model``: on a symbolic model, from starts at rest) (core/rollout.py: the decision rule of the policy node, so a lockstep
-run over ROS gives the same trajectory) and ``judge`` turns any closed-loop
+start (core/rollout.py: the decision rule of the policy node, so a lockstep
+run over ROS gives the same trajectory), ``evaluate_on_model`` on a symbolic
+model from starts at rest (``run_on_model``, as selection runs it), and ``judge`` turns any closed-loop
 record (from this engine or read back from ROS) into per-start figures by the
 plant's criterion: reach the reward's reference within ``reach_within_s`` and
 stay (tracking), or keep hopping (the hopper), with the plant's baseline
@@ -79,12 +80,17 @@ def evaluate_starts(plant, policy: GreedyPolicy, starts, duration_s: float, tole
     return judge(plant, policy, starts, run, tolerance, reach_within_s, baseline), run
 
 
+def run_on_model(policy: GreedyPolicy, model, starts, n_steps: int, ts: float = 1.0, plant_name: str = "") -> Rollout:
+    """The greedy policy on a symbolic ``model`` (its own, or another of the same plant) from each start's
+    outputs at rest, as selection runs it."""
+    return rollout(ModelPlant(policy.layout, model, ts, plant_name), Greedy(policy), starts, n_steps,
+                   plant_delay=policy.input_delay, at_rest=True, keep_state=False)
+
+
 def evaluate_on_model(plant_name: str, ts: float, model, policy: GreedyPolicy, starts, duration_s: float,
                       tolerance: float = 0.1, reach_within_s: float = 5.0) -> list[StartResult]:
-    """The plant's criterion (``judge``) on a symbolic ``model`` of it: the policy from each start (outputs,
-    at rest), as selection runs it. It needs no simulator, so it serves a rig too; unlike the selection
-    reward, it sees a limit cycle just wider than the tolerance (README, "Learning while controlling")."""
-    plant = ModelPlant(policy.layout, model, ts, plant_name)
-    run = rollout(plant, Greedy(policy), starts, int(round(duration_s / ts)), plant_delay=policy.input_delay,
-                  at_rest=True, keep_state=False)
-    return judge(plant, policy, starts, run, tolerance, reach_within_s)
+    """The plant's criterion (``judge``) on a symbolic ``model`` of it, from starts at rest (``run_on_model``).
+    It needs no simulator, so it serves a rig too; unlike the selection reward, it sees a limit cycle just
+    wider than the tolerance (README, "Learning while controlling")."""
+    run = run_on_model(policy, model, starts, int(round(duration_s / ts)), ts, plant_name)
+    return judge(ModelPlant(policy.layout, model, ts, plant_name), policy, starts, run, tolerance, reach_within_s)

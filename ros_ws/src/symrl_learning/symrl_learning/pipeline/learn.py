@@ -30,8 +30,6 @@ import numpy as np
 
 from symrl_learning.core.model import SymbolicModel, free_run, multistep_rmse
 from symrl_learning.core.narx import NarxData, build_dataset, split_episodes
-from symrl_learning.core.policy import Greedy
-from symrl_learning.core.rollout import ModelPlant, rollout
 from symrl_learning.io.bags import is_incomplete, read_custom_data, read_measurements, recover_bag
 from symrl_learning.io.jsonfile import write_json_atomic, write_text_atomic
 from symrl_learning.io.learn_config import LearnConfig, model_rows, value_rows
@@ -39,7 +37,7 @@ from symrl_learning.io.model_file import save_model
 from symrl_learning.io.policy_file import LoadedPolicy, policy_from_dict, policy_to_dict, save_policy
 from symrl_learning.learners import bounded, fit_basis_model
 from symrl_learning.parallel import make_executor
-from symrl_learning.pipeline.evaluation import evaluate_starts
+from symrl_learning.pipeline.evaluation import evaluate_starts, run_on_model
 from symrl_learning.pipeline.lags import choose_layout
 from symrl_learning.pipeline.provenance import code_version
 from symrl_learning.pipeline.value_search import run_value_iteration, select, sngp_params
@@ -345,8 +343,7 @@ def write_report(out: Path, cfg: LearnConfig, summary: dict, rewards: np.ndarray
     plot_reward_histogram(rep / "rewards.png", rewards, summary["selection"]["cumulative_reward"], cfg.name)
     # The selected policy on the symbolic model.
     lay = cfg.layout
-    run = rollout(ModelPlant(lay, model, loaded.ts), Greedy(loaded.policy), cfg.selection_outputs,
-                  cfg.selection_horizon, plant_delay=cfg.input_delay, at_rest=True, keep_state=False)
+    run = run_on_model(loaded.policy, model, cfg.selection_outputs, cfg.selection_horizon, loaded.ts)
     plot_runs(rep / "policy_symbolic.png", [(f"start {i}", run.t, run.y[i], run.u[i]) for i in range(min(len(run), 6))],
               list(lay.outputs), cfg.reward.reference, title=f"{cfg.name}: selected policy on the symbolic model")
     # The symbolic model against the physical one on a free run under u = 0 (Figs. 3 and 6).

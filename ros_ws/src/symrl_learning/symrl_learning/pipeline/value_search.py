@@ -19,11 +19,12 @@ import time
 
 import numpy as np
 
-from symrl_learning.core.policy import Greedy, GreedyPolicy
-from symrl_learning.core.rollout import ModelPlant, rewards_along, rollout
+from symrl_learning.core.policy import GreedyPolicy
+from symrl_learning.core.rollout import rewards_along
 from symrl_learning.core.value_inputs import ValueFunction, ValueInputs
 from symrl_learning.core.vi import transitions, value_iteration
 from symrl_learning.io.learn_config import LearnConfig, SearchSettings
+from symrl_learning.pipeline.evaluation import run_on_model
 from symrl_learning.report.progress import progress_bar
 from symrl_learning.sngp.features import normalized_weights
 from symrl_learning.sngp.model import SymbolicExpression
@@ -53,9 +54,7 @@ def symbolic_score(policy: GreedyPolicy, initial_outputs, horizon: int, plant_mo
 
     A start on which the policy finds no finite action counts -inf, so a diverging V loses.
     """
-    plant = ModelPlant(policy.layout, policy.model if plant_model is None else plant_model)
-    run = rollout(plant, Greedy(policy), initial_outputs, horizon,
-                  plant_delay=policy.input_delay, at_rest=True, keep_state=False)
+    run = run_on_model(policy, policy.model if plant_model is None else plant_model, initial_outputs, horizon)
     r = rewards_along(policy.reward, policy.layout, run.y, run.u)
     r = np.where(np.isfinite(r) & ~run.failed, r, -np.inf)
     score = float(np.mean(np.sum(r, axis=1)))
