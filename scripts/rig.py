@@ -21,7 +21,8 @@
    acceptance rule (OUT/online); the policy running at the end goes on to 3.
 3. live closed-loop control with the policy node through the driver: from rest
    (alpha_0 = 0) and, on the emulator, from the placed starts alpha_0 = -pi and
-   the 16 evenly spaced angles; once with the discrete policy and once with the
+   the 16 evenly spaced angles, each held at rest for HOLD_S and then let go (a
+   run begins at the release); once with the discrete policy and once with the
    continuous refinement; a start counts when it reaches the reference within
    5 s (the swing-up: 10 s) and stays within 0.1 rad (wrapped: the upright is
    pi or -pi alike);
@@ -63,6 +64,11 @@ from symrl_plants.specs import PENDULUM, make_plant
 TASKS = {"paper": ("learn_pendulum.yaml", "protocol_pendulum.yaml", 5.0),
          "swingup": ("learn_pendulum_swingup.yaml", "protocol_pendulum_swingup.yaml", 10.0)}
 TOLERANCE = 0.1  # rad
+# The emulator holds each placed start at rest this long before it lets go, as a hand on a rig would: the
+# policy's window (its last two samples and input) then holds the start at rest, not the jump of the placing,
+# and its first input acts as the release begins. Without the hold, the first two inputs after a placing
+# were not the policy's answer to the start (the one it last sent, then one to a window across the jump).
+HOLD_S = 0.5
 DRIVER_FIGURES = ("latency_p50_ms", "latency_p99_ms", "latency_max_ms", "latency_samples", "frame_rate_hz",
                   "lost_frames", "crc_errors", "host_watchdog_trips", "device_watchdog_trips")
 
@@ -126,10 +132,13 @@ def control(group, listener, policy_path, starts, seconds, refine, side) -> list
                         *ros_args(policy=str(policy_path), plant="pendulum", refine=refine)])
     listener.record(2.0, group)  # the policy node comes up; the rig holds where it is
     out = []
+    n = int(round(seconds / PENDULUM.ts)) + 1  # samples of a run: its start and one per step
     for i, alpha0 in enumerate(starts):
-        if side is not None:
-            side.place(alpha0)
-        samples = listener.record(seconds, group)
+        if side is None:  # a real rig: from where it is
+            samples = listener.record(seconds, group)
+        else:  # held at rest at the start, then let go: the run begins at the release, the policy's window full
+            release = side.place(alpha0, hold_s=HOLD_S)["release_step"]
+            samples = [m for m in listener.record(HOLD_S + seconds + 0.5, group) if m.step >= release][:n]
         if len(samples) < 2:
             raise NodeDied("the driver published no measurements")
         out.append((alpha0, run_of(samples)))
@@ -164,8 +173,9 @@ def rows(loaded, runs, tolerance, reach_s):
     res = []
     for alpha0, run in runs:
         r = judge(PENDULUM, loaded.policy, [[alpha0, 0.0]], run, tolerance, reach_s)[0]
-        res.append({"alpha0": alpha0, "settle_time": r.settle_time, "steady_state_error": r.steady_state_error,
-                    "cumulative_reward": r.cumulative_reward, "reached": r.reached})
+        res.append({"alpha0": alpha0, "alpha_first": float(run.y[0, 0, 0]), "settle_time": r.settle_time,
+                    "steady_state_error": r.steady_state_error, "cumulative_reward": r.cumulative_reward,
+                    "reached": r.reached})
     return res
 
 
@@ -185,13 +195,16 @@ def table(title, res, reference, reach_s: float, paper: bool) -> str:
 
 def optimum_line(cfg, res, seconds: float) -> str:
     """The live runs' mean return beside the optimum of the emulator's pendulum from the same starts: dynamic
-    programming on its true state (core/optimal.py), the same actions and reward, without the rig's actuation
-    delay or the emulator's noise, so a bound that a controller on the rig cannot quite reach."""
+    programming on its true state (core/optimal.py), the same actions and reward. The rig's sample of actuation
+    delay costs that optimum nothing from a held start: the input that acts first after the release was sent
+    while the link was held at the start, and each later one a sample before it acts, when the (noise-free)
+    state it acts on follows from the last sample and the input pending. So this is the task's optimum; only
+    the emulator's angle noise (0.001 rad) is left out of it."""
     plant = make_plant("arm", **emulated_physics(EmulatorParams()))
     optimum = GridOptimum(plant, cfg.reward, cfg.actions, int(round(seconds / PENDULUM.ts)))
     best = optimum.runs([[r["alpha0"], 0.0] for r in res]).mean_return
     mean = float(np.mean([r["cumulative_reward"] for r in res]))
-    return (f"mean return {mean:.2f}; the optimum (dynamic programming on the emulator's pendulum, no delay) "
+    return (f"mean return {mean:.2f}; the optimum (dynamic programming on the emulator's pendulum) "
             f"{best:.2f}: {mean / best:.2f}x it")
 
 

@@ -5,7 +5,7 @@ the arm's nominal parameters, a one-sample actuation delay); the driver, the
 excitation node, the recorder and the policy node run as processes, in real
 time. 30 s of random excitation through the driver, learning at the pendulum's
 ``demo`` preset (a least-squares model, SNGP value iteration), then live control
-from 4 placed starts, discrete and refined.
+from 4 placed starts (each held at rest, then let go), discrete and refined.
 
 Unlike the lockstep stories, the recording differs from run to run (real time),
 so the outcome is a statistic: see MIN_DISCRETE / MIN_REFINED.
@@ -52,6 +52,10 @@ def test_rig_workflow_on_the_emulator(ros_domain, tmp_path):
     loaded = load_policy(out / "learn" / "policy.json")
     results = json.loads((out / "results.json").read_text())
     assert len(results["discrete"]) == len(results["refined"]) == STARTS
+    # Each run begins where the emulator let go of the held start (noise 0.001 rad, a count 0.0031 rad), not
+    # at the angle the last run left the link at before the placing.
+    for r in results["discrete"] + results["refined"]:
+        assert abs(r["alpha_first"] - r["alpha0"]) < 0.01, r
     # The outcome: starts from which the live loop reached the policy's reference within 5 s and stayed.
     reference = loaded.policy.reward.spec.reference
     for mode, least in (("discrete", MIN_DISCRETE), ("refined", MIN_REFINED)):

@@ -205,9 +205,12 @@ def test_the_swing_up_config_parses_as_its_own_task():
     assert "physical_check.start_at_rest: must be true or false" in refused(doc)
 
 
-def test_max_cancellation_is_off_by_default_and_checked():
-    assert load_config(CONFIG / "learn_arm.yaml").model.max_cancellation is None
+def test_max_cancellation_bounds_the_model_by_default_not_v_and_is_checked():
+    paper = load_config(CONFIG / "learn_arm.yaml")
+    assert paper.model.max_cancellation == 1e4 and paper.value.max_cancellation is None
     doc = arm_doc()
+    doc["model"]["max_cancellation"] = None  # null: no bound
+    assert parse_config(doc, "cfg.yaml").model.max_cancellation is None
     doc["model"]["max_cancellation"] = 1000
     assert parse_config(doc, "cfg.yaml").model.max_cancellation == 1000.0
     doc["model"]["max_cancellation"] = 0.5
@@ -224,3 +227,13 @@ def test_extra_library_terms_are_checked_against_the_layout():
     assert "model.features[0]" in refused(doc)
     doc["model"].update(method="sngp", features=["sin(alpha[k])"])
     assert "model.features: only the library learners" in refused(doc)
+
+
+def test_selection_check_top_is_off_by_default_and_checked():
+    assert load_config(CONFIG / "learn_arm.yaml").selection_check_top == 0  # the paper's selection: by reward
+    assert load_config(CONFIG / "learn_arm_swingup.yaml").selection_check_top == 20
+    doc = arm_doc()
+    doc["selection"]["check_top"] = 5
+    assert parse_config(doc, "cfg.yaml").selection_check_top == 5
+    doc["selection"]["check_top"] = -1
+    assert "selection.check_top: must be an integer >= 0, got -1" in refused(doc)

@@ -8,8 +8,8 @@ import pytest
 
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.io.policy_file import load_policy
-from symrl_learning.pipeline.online import accept, reached_on_model
-from symrl_learning.pipeline.value_search import symbolic_score
+from symrl_learning.pipeline.online import accept
+from symrl_learning.pipeline.value_search import reached_on_model, symbolic_score
 
 HERE = Path(__file__).resolve().parent
 CONFIG = HERE.parent / "config" / "learn_arm.yaml"

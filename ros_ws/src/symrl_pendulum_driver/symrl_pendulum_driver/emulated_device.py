@@ -92,6 +92,7 @@ class EmulatedDevice:
         )
         self.rng = np.random.default_rng(prm.seed)
         self.state = np.array([prm.alpha0, 0.0])
+        self.held_until_us = 0  # a hand holds the link where it was placed until then (``place``)
         self.t_us = 0  # time of the last processed control-loop boundary
         self.parser = p.FrameParser()
         self._rx: deque[tuple[int, p.Frame]] = deque()
@@ -180,8 +181,9 @@ class EmulatedDevice:
         """Run every control-loop boundary up to now_us; return the bytes to send."""
         out = bytearray()
         while self.t_us + self.params.loop_us <= now_us:
-            # Integrate the step [t, t + loop) under the voltage chosen at t.
-            self.state = self.plant.step(self.state, self.v)
+            # Integrate the step [t, t + loop) under the voltage chosen at t; a held link stays put.
+            if self.t_us >= self.held_until_us:
+                self.state = self.plant.step(self.state, self.v)
             if self.streaming:
                 self._u_sum += self.v
                 self._steps += 1
@@ -402,15 +404,35 @@ class EmulatedDevice:
 
     # --- side channel -----------------------------------------------------------
 
-    def place(self, alpha: float, alpha_dot: float = 0.0) -> None:
+    def place(self, alpha: float, alpha_dot: float = 0.0, hold_s: float = 0.0) -> int | None:
+        """Put the link at (alpha, alpha_dot); with hold_s > 0, held at rest at alpha for that long first.
+
+        The hold is a hand on a real rig: the controller sees the link still, so its window is full and
+        true when the hand lets go, as after a start at rest. While streaming, the hand lets go at a
+        sample instant, at least hold_s from now; returns that sample's index (it is the last one held,
+        the first of the free motion), else None."""
+        if not (math.isfinite(hold_s) and hold_s >= 0):
+            raise ValueError(f"hold_s must be a finite number >= 0, got {hold_s}")
         x = self.plant.check_state([alpha, alpha_dot])
+        if hold_s > 0 and alpha_dot != 0:
+            raise ValueError(f"a held link is at rest: alpha_dot must be 0 with hold_s > 0, got {alpha_dot}")
         self.state = x
+        ts = self.config.ts_us
+        if not self.streaming:
+            self.held_until_us = self.t_us + int(round(hold_s * 1e6))
+            return None
+        # Ticks fall at tick0 + n ts; the one at t_us (if any) is already sent, so the next is sample self.sample.
+        next_tick = self.tick0_us + ((self.t_us - self.tick0_us) // ts + 1) * ts
+        wait = max(0, -(-(self.t_us + int(round(hold_s * 1e6)) - next_tick) // ts))  # ticks, rounded up
+        self.held_until_us = next_tick + wait * ts
+        return self.sample + wait
 
     def status(self) -> dict:
         cfg = self.config
         return dict(
             alpha=float(self.state[0]),
             alpha_dot=float(self.state[1]),
+            held_until_us=self.held_until_us,
             t_us=self.t_us,
             device_clock_us=self.device_clock(self.t_us),
             u_applied=self.v,

@@ -172,8 +172,8 @@ class EmulatorIO:
             )
             return st
         if cmd == "place":
-            dev.place(float(req["alpha"]), float(req.get("alpha_dot", 0.0)))
-            return dict(alpha=float(dev.state[0]), alpha_dot=float(dev.state[1]))
+            release = dev.place(float(req["alpha"]), float(req.get("alpha_dot", 0.0)), float(req.get("hold_s", 0.0)))
+            return dict(alpha=float(dev.state[0]), alpha_dot=float(dev.state[1]), release_step=release)
         if cmd == "garbage":
             data = bytes.fromhex(req["hex"]) if "hex" in req else _random_garbage(self._garbage_rng, int(req.get("n", 64)))
             self._write(data)

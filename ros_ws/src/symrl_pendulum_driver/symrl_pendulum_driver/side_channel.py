@@ -78,8 +78,8 @@ class SideChannel:
     def status(self) -> dict:
         return self.request("status")
 
-    def place(self, alpha: float, alpha_dot: float = 0.0) -> dict:
-        return self.request("place", alpha=alpha, alpha_dot=alpha_dot)
+    def place(self, alpha: float, alpha_dot: float = 0.0, hold_s: float = 0.0) -> dict:
+        return self.request("place", alpha=alpha, alpha_dot=alpha_dot, hold_s=hold_s)
 
     def garbage(self, n: int = 64, hex: str | None = None) -> dict:
         return self.request("garbage", hex=hex) if hex is not None else self.request("garbage", n=n)

@@ -337,3 +337,26 @@ def test_params_are_checked():
         EmulatedDevice(EmulatorParams(encoder_direction=2))
     with pytest.raises(ValueError, match="multiple of loop_us"):
         EmulatedDevice(EmulatorParams(ts_us=52_000))
+
+
+def test_a_held_link_stays_put_under_any_voltage_and_falls_when_let_go():
+    """place(..., hold_s): a hand holds the link at rest, whatever the controller sends, and lets go at the
+    sample place() names: that sample still reads the placed angle, the next one has moved."""
+    h = Host(counts_per_rev=2**20)
+    h.start()
+    h.run_until(h.t + TS + 2 * LOOP)  # between two samples
+    h.take()
+    release = h.dev.place(math.pi / 2, hold_s=3.5 * TS * 1e-6)
+    # 3.5 samples from 0.2 of a sample past sample 1: rounded up to sample 5 (2, 3, 4 and 5 read the held link).
+    assert release == h.dev.sample + 3 == 5
+    for k in range(6):  # full voltage every sample (the watchdog would zero a lone set-point)
+        h.send(p.MsgType.SETPOINT, p.Setpoint(5.0).pack(), at=h.t + k * TS + 1_000)
+    h.run_until(h.t + 6 * TS)
+    alpha = {t.sample: t.count * 2 * math.pi / 2**20 for t in h.telemetry()}
+    held = [alpha[s] for s in range(release - 3, release + 1)]
+    assert held == pytest.approx([math.pi / 2] * 4, abs=1e-5)  # under 5 V the held link did not move ...
+    assert abs(alpha[release + 1] - math.pi / 2) > 1e-3  # ... and let go, it does at once
+    with pytest.raises(ValueError, match="hold_s"):
+        h.dev.place(0.0, hold_s=-1.0)
+    with pytest.raises(ValueError, match="alpha_dot"):
+        h.dev.place(0.0, 1.0, hold_s=0.5)

@@ -30,6 +30,7 @@ from symrl_learning.learners import BASIS_METHODS
 from symrl_learning.learners import METHODS as MODEL_METHODS
 from symrl_learning.learners.basis import named_features
 from symrl_learning.sngp import resolve_function_set
+from symrl_learning.sngp.search import DEFAULT_MAX_CANCELLATION
 from symrl_plants.specs import SPECS, spec_of
 
 FORMAT = "symrl.learn/1"
@@ -56,7 +57,8 @@ class SearchSettings:
     degree: int = 2  # the library learners' highest monomial degree
     operon_seconds: float = 60.0  # model.method operon: its time budget per output
     features: tuple[str, ...] = ()  # least_squares, sindy: library terms in the columns' names (learners/basis.py)
-    max_cancellation: float | None = None  # SNGP's bound on cancelling terms (sngp/search.py), none by default
+    # SNGP's bound on cancelling terms (sngp/search.py): the model's 1e4 by default, the V-functions' none
+    max_cancellation: float | None = None
 
 
 @dataclass(frozen=True)
@@ -80,6 +82,8 @@ class LearnConfig:
     reward: QuadraticReward
     selection_outputs: tuple[tuple[float, ...], ...]
     selection_horizon: int
+    # selection.check_top: of this many best by reward, select by starts reached on the model (0: off)
+    selection_check_top: int
     check_states: tuple[tuple[float, ...], ...]
     check_duration_s: float
     check_tolerance: float
@@ -185,6 +189,15 @@ def _features(sec: _Section, method: str, columns) -> tuple[str, ...]:
     return tuple(texts)
 
 
+def _max_cancellation(sec: _Section, value_iteration: bool) -> float | None:
+    """The section's bound on cancelling terms; null: none. Absent: the process model's default bound
+    (an ill-conditioned model amplifies its regressors' errors in the closed loop), none for the
+    V-functions (the paper's value iteration)."""
+    value = sec.raw("max_cancellation", None if value_iteration else DEFAULT_MAX_CANCELLATION)
+    return None if value is None else sec.float("max_cancellation", 1.0, math.inf, open_lo=True,
+                                                default=value)
+
+
 def _search(sec: _Section, value_iteration: bool, columns=()) -> SearchSettings:
     funcs = sec.raw("functions")
     if not isinstance(funcs, list) or not funcs or not all(isinstance(f, str) for f in funcs):
@@ -195,8 +208,7 @@ def _search(sec: _Section, value_iteration: bool, columns=()) -> SearchSettings:
         raise ConfigError(f"{sec.where}.functions: {err}") from None
     common = dict(functions=tuple(funcs), population_size=sec.int("population_size", 10),
                   max_depth=sec.int("max_depth", 1), n_features=sec.int("n_features", 1), n_runs=sec.int("n_runs", 1),
-                  max_cancellation=(None if sec.raw("max_cancellation", None) is None
-                                    else sec.float("max_cancellation", 1.0, math.inf, open_lo=True)))
+                  max_cancellation=_max_cancellation(sec, value_iteration))
     if value_iteration:
         return SearchSettings(**common, generations_per_iteration=sec.int("generations_per_iteration", 1),
                               n_iterations=sec.int("n_iterations", 1), gamma=sec.float("gamma", 0.0, 1.0))
@@ -420,6 +432,7 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
         reward=reward,
         selection_outputs=sel.vectors("initial_outputs", len(layout.outputs)),
         selection_horizon=sel.int("horizon", 1),
+        selection_check_top=sel.int("check_top", 0, default=0),
         check_states=check.vectors("initial_states", n_states, default=()) if check.doc else (),
         check_duration_s=check.float("duration_s", 0.0, 3600.0, default=5.0, open_lo=True),
         check_tolerance=check.float("tolerance", 0.0, math.inf, default=0.1, open_lo=True),

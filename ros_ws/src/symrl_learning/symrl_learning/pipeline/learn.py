@@ -40,7 +40,7 @@ from symrl_learning.parallel import make_executor
 from symrl_learning.pipeline.evaluation import evaluate_starts, run_on_model
 from symrl_learning.pipeline.lags import choose_layout
 from symrl_learning.pipeline.provenance import code_version
-from symrl_learning.pipeline.value_search import run_value_iteration, select, sngp_params
+from symrl_learning.pipeline.value_search import check_top, run_value_iteration, select, sngp_params
 from symrl_learning.report.expressions import readable
 from symrl_learning.report.paper import PAPER, is_paper_task
 from symrl_learning.report.plots import plot_reward_histogram, plot_runs
@@ -301,9 +301,15 @@ def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor, v_start=None
     seeds = [stage_seed(cfg.seed, 100 + r) for r in range(cfg.value.n_runs)]
     results, vi_figures = run_value_iteration(cfg, model, xi[keep], executor, seeds, v_start)
     table, best = select(results)
-    r_best, j_best, score_best, v_best = table[best]
-    if not math.isfinite(score_best):
+    if not math.isfinite(table[best][2]):
         raise LearnError("every V-function diverged on the symbolic model; no policy to select")
+    checked = None
+    if cfg.selection_check_top:
+        best, checked = check_top(cfg, model, table, cfg.selection_check_top)
+        log(f"selection.check_top: starts reached on the model (of {len(cfg.selection_outputs)}) by the "
+            f"{len(checked)} best V-functions by reward: {' '.join(str(n) for _, n in checked)}; selected "
+            f"number {[i for i, _ in checked].index(best) + 1}")
+    r_best, j_best, score_best, v_best = table[best]
     if v_best.get("kind") == "zero":  # (a warm start's V_0 is the V it started from: a fair candidate)
         raise LearnError("the best V-function is V_0 = 0; value iteration found nothing better")
     horizon = cfg.selection_horizon
@@ -318,6 +324,13 @@ def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor, v_start=None
                        f"policy on the symbolic model, from each of {len(cfg.selection_outputs)} starts at "
                        "rest, averaged over the starts."),
     }
+    if checked is not None:
+        selection["check_top"] = [{"run": table[i][0], "iteration": table[i][1], "cumulative_reward": table[i][2],
+                                   "starts_reached_on_model": n} for i, n in checked]
+        selection["definition"] += (f" Of the {len(checked)} best by it, the one reaching the most starts on the "
+                                    f"model (within {cfg.check_reach_within_s:g} s, then within "
+                                    f"{cfg.check_tolerance:g} of the reference to {cfg.check_duration_s:g} s) "
+                                    "is selected; ties: the higher reward.")
     return table, best, selection, keep, vi_figures
 
 

@@ -42,7 +42,7 @@ from symrl_learning.io.jsonfile import ArtifactError
 from symrl_learning.io.learn_config import LearnConfig
 from symrl_learning.io.policy_file import load_policy, policy_to_dict, save_policy
 from symrl_learning.io.populations_file import differing_settings, load_populations, save_populations
-from symrl_learning.pipeline.evaluation import evaluate_on_model, evaluate_starts
+from symrl_learning.pipeline.evaluation import evaluate_starts
 from symrl_learning.pipeline.learn import (
     LearnError,
     fit_process_model,
@@ -51,7 +51,7 @@ from symrl_learning.pipeline.learn import (
     read_bag,
     search_value,
 )
-from symrl_learning.pipeline.value_search import symbolic_score
+from symrl_learning.pipeline.value_search import reached_on_model, symbolic_score
 from symrl_learning.sngp.model import SymbolicExpression
 from symrl_plants.specs import spec_of
 
@@ -185,14 +185,6 @@ def relearn(cfg: LearnConfig, base_bags, batch_bags, current_path, out_dir, inde
                                                                 cfg.selection_horizon, current.policy.model))
     figures["relearn_s"] = time.monotonic() - t0
     return figures
-
-
-def reached_on_model(cfg: LearnConfig, policy, model) -> int:
-    """From how many selection starts ``policy`` reaches the reference on ``model`` by the physical check's
-    criterion (its duration, tolerance and reach time)."""
-    results = evaluate_on_model(cfg.plant, cfg.ts, model, policy, cfg.selection_outputs, cfg.check_duration_s,
-                                cfg.check_tolerance, cfg.check_reach_within_s)
-    return sum(r.reached for r in results)
 
 
 def previous_populations(path: Path, search, cfg: LearnConfig) -> tuple[dict | None, str]:

@@ -24,7 +24,7 @@ from symrl_learning.core.rollout import rewards_along
 from symrl_learning.core.value_inputs import ValueFunction, ValueInputs
 from symrl_learning.core.vi import transitions, value_iteration
 from symrl_learning.io.learn_config import LearnConfig, SearchSettings
-from symrl_learning.pipeline.evaluation import run_on_model
+from symrl_learning.pipeline.evaluation import evaluate_on_model, run_on_model
 from symrl_learning.report.progress import progress_bar
 from symrl_learning.sngp.features import normalized_weights
 from symrl_learning.sngp.model import SymbolicExpression
@@ -138,3 +138,32 @@ def select(results: dict[int, list]):
     table = [(r, j, score, vdict) for r in sorted(results) for (j, score, vdict) in results[r]]
     best = min(range(len(table)), key=lambda i: (-table[i][2], table[i][0], table[i][1]))
     return table, best
+
+
+def reached_on_model(cfg: LearnConfig, policy, model) -> int:
+    """From how many selection starts ``policy`` reaches the reference on ``model`` by the physical check's
+    criterion (its duration, tolerance and reach time)."""
+    results = evaluate_on_model(cfg.plant, cfg.ts, model, policy, cfg.selection_outputs, cfg.check_duration_s,
+                                cfg.check_tolerance, cfg.check_reach_within_s)
+    return sum(r.reached for r in results)
+
+
+def check_top(cfg: LearnConfig, model, table, k: int) -> tuple[int, list[tuple[int, int]]]:
+    """``selection.check_top``: of the k V-functions with the highest reward, the one whose policy reaches the
+    most selection starts on the model (``reached_on_model``), ties to the higher reward; (its index in the
+    table, [(index, starts reached)] of the k, best reward first).
+
+    The reward, a sum of squared errors over the selection horizon, hardly sees a policy that settles into a
+    small limit cycle about the reference, or parks just off it; the criterion does (README, "Swing-up")."""
+    lay = cfg.layout
+    reward = cfg.reward.bind(lay)
+    inputs = ValueInputs(lay, cfg.reward.angles)
+    order = sorted((i for i in range(len(table)) if math.isfinite(table[i][2])),
+                   key=lambda i: (-table[i][2], table[i][0], table[i][1]))[:k]
+    checked = []
+    for i in order:
+        v = ValueFunction(SymbolicExpression.from_dict(table[i][3]), inputs)
+        policy = GreedyPolicy(lay, model, v, np.array(cfg.actions), reward, cfg.value.gamma, cfg.input_delay)
+        checked.append((i, reached_on_model(cfg, policy, model)))
+    best = max(checked, key=lambda c: c[1])[0]  # max keeps the first of equals: the higher reward
+    return best, checked

@@ -103,13 +103,17 @@ def learn_summary(s: dict) -> str:
         lines += ["## Process model, free run (multi-step error)", "", multistep_text(), "",
                   multistep_table(s["multistep"]), ""]
     sel = s["selection"]
-    header = ["", "best (selected)", "median", "V-functions"]
+    header = ["", "selected" if sel.get("check_top") else "best (selected)", "median", "V-functions"]
     row = ["reward", f"{sel['cumulative_reward']:.4g}", f"{sel['median_reward']:.4g}", sel["n_value_functions"]]
     if paper:
         header[3:3] = ["paper best", "paper median"]
         row[3:3] = [f"{paper['reward'][0]:.4g}", f"{paper['reward'][1]:.4g}"]
     lines += ["## V-functions (cumulative reward on the symbolic model)", "", sel["definition"], "",
               markdown_table(header, [row]), "", f"Selected: run {sel['run']}, iteration {sel['iteration']}.", ""]
+    if sel.get("check_top"):
+        lines += [markdown_table(["run", "iteration", "reward", "starts reached on the model"],
+                                 [[c["run"], c["iteration"], f"{c['cumulative_reward']:.4g}",
+                                   c["starts_reached_on_model"]] for c in sel["check_top"]]), ""]
     if s.get("physical_check"):
         lines += ["## Selected policy on the physical model", "", results_table(s["physical_check"], s["plant"], paper is not None),
                   ""]
