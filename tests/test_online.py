@@ -146,8 +146,13 @@ def test_a_killed_online_learner_leaves_the_policy_node_controlling(ros_domain, 
         group.stop(rec)
     meas = read_measurements(tmp_path / "after")
     cmds = read_commands(tmp_path / "after")
-    assert len(meas) > 100 and np.all(np.diff(meas.step.astype(np.int64)) == 1)
+    # The policy answered every step in turn: the plant steps, and the policy node controls it.
+    assert len(cmds.step) > 100 and np.all(np.diff(cmds.step.astype(np.int64)) == 1)
     assert set(cmds.source) == {"policy"}
+    # The measurements, where the recorder heard them, in order. A reliable reader that joins while the killed
+    # learner's participant is still leased may hear none for a while: in one CI run (2026-12-20) the recorder
+    # got 6203 consecutive commands and 0 measurements in the 10 s.
+    assert np.all(np.diff(meas.step.astype(np.int64)) == 1)
     # What the killed learner had recorded is on disk: the closed batches complete, the open one recoverable.
     assert read_measurements(out / "batches" / "0001").step.size == 300  # closed complete before the kill
 

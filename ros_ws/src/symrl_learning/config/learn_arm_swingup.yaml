@@ -50,7 +50,9 @@ physical_check:
 presets:
   demo:
     model: {n_runs: 8}
-    value: {n_runs: 8, n_iterations: 100}
+    # 16 value-iteration runs: with 8 (2026-12-20), seed 0's best V that reached every start returned 1.26x
+    # the optimum; with 16, 1.07x (README, "Swing-up").
+    value: {n_runs: 16, n_iterations: 100}
   small:
     model: {n_epochs: 10, n_runs: 4}
     value: {population_size: 100, generations_per_iteration: 20, n_runs: 8, n_iterations: 8}

@@ -46,7 +46,8 @@ selection:
   horizon: 100
 presets:
   demo:                      # the model of learn_pendulum.yaml's demo (least squares on the columns, sin and
-    # cos) with the Coulomb friction term, value iteration as learn_arm_swingup.yaml's demo
+    # cos) with the Coulomb friction term; value iteration 8 x 100 (learn_arm_swingup.yaml's demo has 16
+    # runs since 2026-12-20; the rig's figures in the README were measured with these 8)
     model: {method: least_squares, degree: 1, functions: [sin, cos], features: ["sign(alpha[k] - alpha[k-1])"]}
     value: {n_runs: 8, n_iterations: 100}
   small:

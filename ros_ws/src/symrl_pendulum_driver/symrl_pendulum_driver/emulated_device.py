@@ -410,7 +410,7 @@ class EmulatedDevice:
         The hold is a hand on a real rig: the controller sees the link still, so its window is full and
         true when the hand lets go, as after a start at rest. While streaming, the hand lets go at a
         sample instant, at least hold_s from now; returns that sample's index (it is the last one held,
-        the first of the free motion), else None."""
+        the first of the free motion), else (no hold, or not streaming) None."""
         if not (math.isfinite(hold_s) and hold_s >= 0):
             raise ValueError(f"hold_s must be a finite number >= 0, got {hold_s}")
         x = self.plant.check_state([alpha, alpha_dot])
@@ -418,7 +418,7 @@ class EmulatedDevice:
             raise ValueError(f"a held link is at rest: alpha_dot must be 0 with hold_s > 0, got {alpha_dot}")
         self.state = x
         ts = self.config.ts_us
-        if not self.streaming:
+        if hold_s == 0 or not self.streaming:
             self.held_until_us = self.t_us + int(round(hold_s * 1e6))
             return None
         # Ticks fall at tick0 + n ts; the one at t_us (if any) is already sent, so the next is sample self.sample.

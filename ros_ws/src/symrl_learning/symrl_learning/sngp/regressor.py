@@ -57,10 +57,11 @@ class SNGPRegressor(RegressorMixin, BaseEstimator):
     early_stop_epochs : stop after this many epochs without improvement (None: never).
     tol : relative residual variance under which a feature counts as dependent.
     min_gain : share of the target variance (after the linear terms) a feature must explain.
-    max_cancellation : a bound on how far the terms may cancel (``search.cancellation``; default 1e4,
-        ``search.DEFAULT_MAX_CANCELLATION``), or None for none: past it, the top layer is the
-        least-penalty ridge fit that stays under it, so the model does not amplify an error in its
-        inputs that much (a tighter bound: 1e3, ``search.MAX_CANCELLATION``).
+    max_cancellation : None (default), or a bound on how far the terms may cancel
+        (``search.cancellation``): past it, the top layer is the least-penalty ridge fit that stays
+        under it, so the model does not amplify an error in its inputs that much (1e4:
+        ``search.DEFAULT_MAX_CANCELLATION``, a learn config's process model's default; 1e3:
+        ``search.MAX_CANCELLATION``).
     random_state : int, RandomState or None (drawn at fit time; ``seed_`` records the seed used).
     warm_start : a later ``fit`` continues from the population of the last one.
     variable_names : names of the input columns in the expression's ``variables_``

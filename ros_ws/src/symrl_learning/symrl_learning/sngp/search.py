@@ -32,9 +32,11 @@ ABSURD_RATIO = 1e8  # a feature contributing this many times the target's spread
 # Bounds for Search.max_cancellation: terms whose spreads add up to this many times the spread of
 # what they predict together cancel, and an error in one of them (the closed loop leaving the data)
 # comes out amplified about that much. The arm's lags (1.88 alpha[k] - 0.88 alpha[k-1]) cancel about
-# 3-fold; the near-collinear pairs seen (+-2.76e4 on two lags) some 1e4-fold. The default refuses
-# that scale; it left the arm's and the hopper's models as they were (README, "The condition of a
-# model"). MAX_CANCELLATION is the tighter bound the swing-up's V-functions use.
+# 3-fold; the near-collinear pairs seen (+-2.76e4 on two lags) some 1e4-fold. A learn config's process
+# model has DEFAULT_MAX_CANCELLATION unless it says otherwise: it refuses that scale and left the arm's
+# and the hopper's models as they were. The estimator itself has none by default: on the LQR value
+# iteration of test_vi.py a bound of 1e4 left V 0.82 off (README, "The condition of a model").
+# MAX_CANCELLATION is the tighter bound the swing-up's V-functions use.
 DEFAULT_MAX_CANCELLATION = 1e4
 MAX_CANCELLATION = 1e3
 
@@ -59,7 +61,7 @@ class Search:
     early_stop_epochs: int | None = None
     tol: float = 1e-10
     min_gain: float = 1e-12
-    max_cancellation: float | None = DEFAULT_MAX_CANCELLATION
+    max_cancellation: float | None = None
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
