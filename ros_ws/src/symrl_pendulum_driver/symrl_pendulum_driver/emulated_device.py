@@ -417,13 +417,13 @@ class EmulatedDevice:
         if hold_s > 0 and alpha_dot != 0:
             raise ValueError(f"a held link is at rest: alpha_dot must be 0 with hold_s > 0, got {alpha_dot}")
         self.state = x
-        ts = self.config.ts_us
+        self.held_until_us = self.t_us + int(round(hold_s * 1e6))
         if hold_s == 0 or not self.streaming:
-            self.held_until_us = self.t_us + int(round(hold_s * 1e6))
             return None
         # Ticks fall at tick0 + n ts; the one at t_us (if any) is already sent, so the next is sample self.sample.
+        ts = self.config.ts_us
         next_tick = self.tick0_us + ((self.t_us - self.tick0_us) // ts + 1) * ts
-        wait = max(0, -(-(self.t_us + int(round(hold_s * 1e6)) - next_tick) // ts))  # ticks, rounded up
+        wait = max(0, -(-(self.held_until_us - next_tick) // ts))  # ticks, rounded up
         self.held_until_us = next_tick + wait * ts
         return self.sample + wait
 

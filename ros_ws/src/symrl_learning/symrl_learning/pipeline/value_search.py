@@ -102,13 +102,19 @@ def _vi_run(job, model, cfg: LearnConfig, xi, v_start=None):
 
     out, rss = [], []
     for j, v, _ in value_iteration(tr, s.gamma, s.n_iterations, fit_next, v_start=v_start):
-        policy = GreedyPolicy(lay, model, v, np.array(cfg.actions), reward, s.gamma, cfg.input_delay)
+        policy = greedy_policy(cfg, model, v, reward)
         out.append((j, symbolic_score(policy, cfg.selection_outputs, cfg.selection_horizon), v.to_dict()))
         if j:
             rss.append(_rss_mb())
     figures = {"seconds": time.perf_counter() - t0, "rss_first_mb": rss[0], "rss_last_mb": rss[-1],
                "rss_peak_mb": max(rss)}
     return r, out, figures
+
+
+def greedy_policy(cfg: LearnConfig, model, v: ValueFunction, reward) -> GreedyPolicy:
+    """The greedy policy of V on ``model`` with the config's actions, discount and input delay (``reward``:
+    the config's reward bound to its layout)."""
+    return GreedyPolicy(cfg.layout, model, v, np.array(cfg.actions), reward, cfg.value.gamma, cfg.input_delay)
 
 
 def run_value_iteration(cfg: LearnConfig, model, xi: np.ndarray, executor, seeds, v_start=None):
@@ -133,10 +139,15 @@ def run_value_iteration(cfg: LearnConfig, model, xi: np.ndarray, executor, seeds
     return results, [figures[r] for r in sorted(figures)]
 
 
+def _by_reward(table, i):
+    """Sort key of row i of a selection table: the higher reward first; ties: the lower run, then iteration."""
+    return -table[i][2], table[i][0], table[i][1]
+
+
 def select(results: dict[int, list]):
     """The table of every V-function (run, iteration, score, V dict) and the index of the selected one."""
     table = [(r, j, score, vdict) for r in sorted(results) for (j, score, vdict) in results[r]]
-    best = min(range(len(table)), key=lambda i: (-table[i][2], table[i][0], table[i][1]))
+    best = min(range(len(table)), key=lambda i: _by_reward(table, i))
     return table, best
 
 
@@ -155,15 +166,12 @@ def check_top(cfg: LearnConfig, model, table, k: int) -> tuple[int, list[tuple[i
 
     The reward, a sum of squared errors over the selection horizon, hardly sees a policy that settles into a
     small limit cycle about the reference, or parks just off it; the criterion does (README, "Swing-up")."""
-    lay = cfg.layout
-    reward = cfg.reward.bind(lay)
-    inputs = ValueInputs(lay, cfg.reward.angles)
-    order = sorted((i for i in range(len(table)) if math.isfinite(table[i][2])),
-                   key=lambda i: (-table[i][2], table[i][0], table[i][1]))[:k]
+    reward = cfg.reward.bind(cfg.layout)
+    inputs = ValueInputs(cfg.layout, cfg.reward.angles)
+    order = sorted((i for i in range(len(table)) if math.isfinite(table[i][2])), key=lambda i: _by_reward(table, i))
     checked = []
-    for i in order:
+    for i in order[:k]:
         v = ValueFunction(SymbolicExpression.from_dict(table[i][3]), inputs)
-        policy = GreedyPolicy(lay, model, v, np.array(cfg.actions), reward, cfg.value.gamma, cfg.input_delay)
-        checked.append((i, reached_on_model(cfg, policy, model)))
+        checked.append((i, reached_on_model(cfg, greedy_policy(cfg, model, v, reward), model)))
     best = max(checked, key=lambda c: c[1])[0]  # max keeps the first of equals: the higher reward
     return best, checked
