@@ -1,30 +1,28 @@
-"""The hopper end to end: record the paper's protocol over ROS, learn, and the policy node must keep it hopping.
+"""The hopper end to end: record the paper's protocol over ROS, learn, and the policy node must keep it hopping
+and collect more reward than the paper's eq. (13) heuristic.
 
 plant_sim (hopper, lockstep), the excitation node and a recorder make the bag
 (15 000 samples); ``learn`` at the hopper's ``story`` preset with seed 0; then
 the policy node drives plant_sim over ROS in lockstep from the paper's two
 starts (the default state and a ground contact) for 10 s each.
 
-Why the ``story`` preset and not the paper's learner on a small budget. Until
-2026-12-18 the story learnt with the ``small`` preset (SNGP, 4 model runs, 8
-value-iteration runs of 30 iterations) and pinned seed 0, the one seed of four
-that kept the hopper hopping from both starts. An evolutionary search is
-steered by the last bits of its errors, so that pin held only on the CPU it was
-measured on: on an AMD EPYC (Zen 2, OpenBLAS on its Haswell kernel) the same
-code fitted the foot 10x worse (y2 6.7e-5 against 6.5e-6), the policy hopped
-from neither start, and the story ran 14 minutes.
+The ``story`` preset goes beyond the paper (README, "Beyond the heuristic").
+Its process model is fitted by least squares (degree 3, the foot's floor as a
+clip, ny 2 and nu 2: the contact preset's choices, README "Outputs with a
+bound"), a fit with no search in it, so the model does not depend on the CPU
+beyond rounding (y1 1.66e-9, y2 6.69e-8). Its V-functions start from the
+heuristic (``value.start: baseline``): each of 48 runs fits V to eq. (13)'s
+discounted returns on the model, and selection takes the greedy policy that
+collects the most over the judge's 10 s on the model from both starts.
 
-The ``story`` preset fits the process model by least squares (degree 3, the
-foot's floor as a clip, ny 2 and nu 2: the contact preset's choices, README
-"Outputs with a bound"), a fit with no search in it, so the model does not
-depend on the CPU beyond rounding (here y1 1.66e-9, y2 6.69e-8). Value iteration is still SNGP, 8 runs of
-100 iterations, and selection scores both of the paper's starts. Measured on
-the EPYC on 2026-12-18, on the story's bag, seeds 0 to 8: every seed kept the
-hopper hopping from both starts (learn 174-185 s each; this test, 228 s in
-all). With 4 runs, seeds 0, 2 and 3 of 0 to 3 did; seed 1 stuck on the ground
-start (full thrust held, the body sinking onto the spring), which is why 8.
-The outcome is still fixed by the code and the CPU (lockstep bag, seeded
-learner); what changed is that it no longer hangs on one lucky seed.
+Until 2026-12-20 the story ran the paper's value iteration from V_0 = 0 (8 runs
+of 100 iterations): every seed of 0 to 8 kept hopping, but only seed 3's policy
+collected more than the heuristic from both starts; and before 2026-12-18 it
+used SNGP's model at a small budget, whose foot fit moved 10x with the CPU
+(the policy then hopped from neither start). At the ``story`` preset, on the
+story's bag on an AMD EPYC on 2026-12-20, seeds 0 to 8 all beat the heuristic
+from both starts (README). The outcome is still fixed by the code and the CPU
+(lockstep bag, seeded learner): the V fits are SNGP searches.
 """
 
 import json
@@ -38,8 +36,8 @@ from symrl_common.processes import executable
 from symrl_learning.io.bags import read_measurements
 from symrl_plants.specs import HOPPER
 
-# The story's fixture records 15000 lockstep samples and learns at the story preset: about 230 s on a quiet
-# machine; the suite's 300 s per test is too tight for it.
+# The story's fixture records 15000 lockstep samples, learns at the story preset and drives the policy node over
+# ROS: about 3 minutes on a quiet machine; the suite's 300 s per test is too tight for it.
 pytestmark = pytest.mark.timeout(900)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -80,6 +78,16 @@ def test_the_policy_node_keeps_the_hopper_hopping(hopper_story):
         assert min(foot[i:i + per_s].max() for i in range(len(foot) // 2, len(foot) - per_s + 1, per_s)) > 0.05
     learnt = json.loads((out / "learn" / "report" / "summary.json").read_text())
     assert all(r["reached"] for r in learnt["physical_check"])  # the pure engine agrees
+
+
+def test_the_policy_collects_more_than_the_heuristic_from_both_starts(hopper_story):
+    out, _, results = hopper_story
+    learnt = json.loads((out / "learn" / "report" / "summary.json").read_text())
+    heuristic = [r["baseline_reward"] for r in learnt["physical_check"]]  # eq. (13) on the physical model
+    over_ros = [r.cumulative_reward for r in results]
+    assert all(p > h for p, h in zip(over_ros, heuristic)), (over_ros, heuristic)
+    # Lockstep: the run over ROS is the pure engine's.
+    np.testing.assert_allclose(over_ros, [r["cumulative_reward"] for r in learnt["physical_check"]], rtol=1e-9)
 
 
 def test_the_free_run_error_is_measured_on_the_rows_before_subsampling(hopper_story):

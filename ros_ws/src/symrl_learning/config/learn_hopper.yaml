@@ -41,11 +41,11 @@ presets:
     layout: {ny: auto, nu: auto, max_lag: 3}
     model: {bounds: {y2: [0.0, null]}, degree: 3, n_runs: 8}
     value: {n_runs: 8, n_iterations: 30}
-  story:                     # the CI's hopper story (tests/test_hopper_story.py): about 3 minutes on 2 cores
+  story:                     # the CI's hopper story (tests/test_hopper_story.py), beyond the paper: about 1.5 minutes on 2 cores
     layout: {ny: 2, nu: 2}   # the lags the contact preset's screen chooses
     model: {method: least_squares, bounds: {y2: [0.0, null]}, degree: 3}   # least squares, no search: the same model on any CPU, up to rounding
-    value: {n_runs: 8, n_iterations: 100}
-    selection: {initial_outputs: [[1.2, 0.2], [1.0, 0.0]]}   # both of the paper's starts
+    value: {start: baseline, n_runs: 48, n_iterations: 0}   # each run's V: fitted to eq. (13)'s returns (README, "Beyond the heuristic")
+    selection: {initial_outputs: [[1.2, 0.2], [1.0, 0.0]], horizon: 5000}   # both of the paper's starts, over the judge's 10 s
   tiny:
     model: {population_size: 100, n_epochs: 2, epoch_length: 100, n_runs: 2}
     value: {population_size: 100, generations_per_iteration: 20, n_runs: 2, n_iterations: 4}

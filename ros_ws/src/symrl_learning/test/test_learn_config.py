@@ -237,3 +237,27 @@ def test_selection_check_top_is_off_by_default_and_checked():
     assert parse_config(doc, "cfg.yaml").selection_check_top == 5
     doc["selection"]["check_top"] = -1
     assert "selection.check_top: must be an integer >= 0, got -1" in refused(doc)
+
+
+def test_value_start_is_zero_by_default_and_baseline_needs_a_plant_with_one():
+    paper = load_config(CONFIG / "learn_hopper.yaml")
+    assert paper.value.start == "zero" and paper.value.n_iterations == 100  # the paper's V_0 = 0
+    story = load_config(CONFIG / "learn_hopper.yaml", "story")
+    assert story.value.start == "baseline" and story.value.start_generations == 2000
+    assert story.value.n_iterations == 0 and story.selection_horizon == 5000
+    doc = yaml.safe_load((CONFIG / "learn_hopper.yaml").read_text())
+    doc["value"].update(start="baseline")
+    del doc["value"]["n_iterations"]
+    cfg = parse_config(doc, "cfg.yaml")
+    assert cfg.value.n_iterations == 0 and cfg.value.start_generations == 2000  # V_0 alone, by default
+    doc["value"]["start_generations"] = 0
+    assert "value.start_generations: must be an integer >= 1, got 0" in refused(doc)
+    doc["value"].update(start="heuristic", start_generations=100)
+    assert "value.start: must be one of ['zero', 'baseline'], got 'heuristic'" in refused(doc)
+    doc["value"]["start"] = "zero"
+    assert "value.start_generations: only with cfg.yaml.value.start baseline" in refused(doc)
+    del doc["value"]["start_generations"]
+    assert "value: missing field 'n_iterations'" in refused(doc)  # from 0, value iteration needs its iterations
+    doc = arm_doc()
+    doc["value"]["start"] = "baseline"
+    assert "value.start: baseline needs a plant with a baseline controller" in refused(doc)

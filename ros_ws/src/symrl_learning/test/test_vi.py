@@ -8,7 +8,7 @@ from symrl_learning.core.narx import NarxLayout
 from symrl_learning.core.policy import Greedy, GreedyPolicy
 from symrl_learning.core.reward import QuadraticTracking
 from symrl_learning.core.rollout import ModelPlant, rewards_along, rollout
-from symrl_learning.core.vi import bellman_targets, transitions, value_iteration
+from symrl_learning.core.vi import bellman_targets, controller_returns, return_horizon, transitions, value_iteration
 from symrl_learning.sngp import SNGPRegressor, SymbolicExpression, parse
 
 A, B, Q, R, GAMMA = 0.9, 0.5, 1.0, 0.1, 0.9
@@ -128,3 +128,26 @@ def test_a_warm_start_begins_at_the_given_v():
     list(value_iteration(tr, 0.9, 1, lambda x, t, j: cold.append(t.copy()) or start))
     np.testing.assert_allclose(cold[0], tr.rewards.max(axis=1))  # from V_0 = 0
     assert not np.allclose(seen[0], cold[0])
+
+
+def test_a_controllers_returns_are_its_discounted_sum_on_the_model():
+    """value.start baseline's targets: under u = -K y the linear model's return is a geometric sum in closed form."""
+    layout = NarxLayout(("y",), 1, 1)
+    reward = QuadraticTracking("y", 0.0, weight=Q, input_weight=R).bind(layout)
+    gain, n = 0.6, 40
+    c = A - B * gain  # the closed loop: y_{k+1} = c y_k
+    y0 = np.linspace(-2.0, 2.0, 9)
+    g = controller_returns(linear_model(), layout, reward, lambda xi: -gain * xi[:, 0], y0[:, None], GAMMA, n)
+    ratio = GAMMA * c * c
+    expect = -(Q + R * gain**2) * y0**2 * (1 - ratio**n) / (1 - ratio)
+    np.testing.assert_allclose(g, expect, rtol=1e-12, atol=1e-15)
+    with np.errstate(over="ignore"), pytest.raises(FloatingPointError, match="non-finite returns under the controller from 8 of 9 rows"):
+        # (y = 0 stays at 0, the others overflow)
+        controller_returns(linear_model(a=1e200), layout, reward, lambda xi: 0.0 * xi[:, 0], y0[:, None], GAMMA, 5)
+
+
+@pytest.mark.parametrize("gamma", [0.5, 0.9, 0.99, 0.999])
+def test_the_return_horizon_leaves_one_percent_of_the_weight(gamma):
+    n = return_horizon(gamma)
+    assert gamma**n <= 0.01 < gamma ** (n - 1)
+    assert return_horizon(1.0) == 100_000  # undiscounted: the cap

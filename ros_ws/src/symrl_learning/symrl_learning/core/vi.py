@@ -8,7 +8,9 @@ Iteration j then computes the Bellman targets with V_{j-1} frozen,
     T_i = max_j [ rho_ij + gamma V_{j-1}(xi'_ij) ],
 
 and fits V_j to them by symbolic regression, warm-started from the previous
-iteration's population (as the authors' V-iteration solver does). V_0 = 0.
+iteration's population (as the authors' V-iteration solver does). V_0 = 0,
+or a V handed in: the live policy's (relearning), or one fitted to a baseline
+controller's returns (``controller_returns``: value.start baseline).
 Every V-function is handed on as it is made, so selection can simulate each of them.
 """
 
@@ -65,6 +67,34 @@ def value_bounds(tr: Transitions, gamma: float) -> tuple[float, float]:
     """Bounds every return lies in: [min rho, max rho] / (1 - gamma) over the data."""
     scale = 1.0 / (1.0 - gamma) if gamma < 1.0 else float(len(tr.xi))
     return float(tr.rewards.min()) * scale, float(tr.rewards.max()) * scale
+
+
+def return_horizon(gamma: float, tail: float = 0.01, most: int = 100_000) -> int:
+    """Steps after which a discounted return has lost all but ``tail`` of its weight: gamma^n <= tail."""
+    if not 0.0 < gamma < 1.0:
+        return most
+    return min(most, int(np.ceil(np.log(tail) / np.log(gamma))))
+
+
+def controller_returns(model, layout: NarxLayout, reward: BoundReward, controller: Callable[[np.ndarray], np.ndarray],
+                       xi: np.ndarray, gamma: float, n_steps: int) -> np.ndarray:
+    """The discounted return sum_k gamma^k rho_k of ``controller`` (regressor rows -> inputs) on the model,
+    from each row of xi, over n_steps steps: the value of that controller at the rows (a Monte Carlo
+    evaluation, exact on a deterministic model up to the truncation)."""
+    x = np.array(xi, dtype=float)
+    g = np.zeros(len(x))
+    weight = 1.0
+    for k in range(n_steps):
+        u = np.asarray(controller(x), dtype=float)
+        y_next, x_next, r = transition(layout, model, reward, x, u)
+        g += weight * r
+        weight *= gamma
+        x = x_next
+    bad = ~np.isfinite(g)
+    if bad.any():
+        raise FloatingPointError(f"the process model gives non-finite returns under the controller from "
+                                 f"{int(bad.sum())} of {len(g)} rows")
+    return g
 
 
 def value_iteration(

@@ -59,6 +59,10 @@ class SearchSettings:
     features: tuple[str, ...] = ()  # least_squares, sindy: library terms in the columns' names (learners/basis.py)
     # SNGP's bound on cancelling terms (sngp/search.py): the model's 1e4 by default, the V-functions' none
     max_cancellation: float | None = None
+    # value iteration's V_0: "zero" (the paper's) or "baseline" (fitted to the plant's baseline controller's
+    # returns on the model, in start_generations generations; vi.controller_returns)
+    start: str = "zero"
+    start_generations: int = 0
 
 
 @dataclass(frozen=True)
@@ -210,8 +214,18 @@ def _search(sec: _Section, value_iteration: bool, columns=()) -> SearchSettings:
                   max_depth=sec.int("max_depth", 1), n_features=sec.int("n_features", 1), n_runs=sec.int("n_runs", 1),
                   max_cancellation=_max_cancellation(sec, value_iteration))
     if value_iteration:
+        start = sec.raw("start", "zero")
+        if start not in VALUE_STARTS:
+            raise ConfigError(f"{sec.where}.start: must be one of {list(VALUE_STARTS)}, got {start!r}")
+        baseline = start == "baseline"
+        if not baseline and sec.raw("start_generations", None) is not None:
+            raise ConfigError(f"{sec.where}.start_generations: only with {sec.where}.start baseline")
         return SearchSettings(**common, generations_per_iteration=sec.int("generations_per_iteration", 1),
-                              n_iterations=sec.int("n_iterations", 1), gamma=sec.float("gamma", 0.0, 1.0))
+                              # from a baseline's value, V_0 is a candidate itself: no iteration is needed
+                              n_iterations=(sec.int("n_iterations", 0, default=0) if baseline
+                                            else sec.int("n_iterations", 1)),
+                              gamma=sec.float("gamma", 0.0, 1.0), start=start,
+                              start_generations=sec.int("start_generations", 1, default=2000) if baseline else 0)
     method = sec.raw("method", "sngp")
     if method not in MODEL_METHODS:
         raise ConfigError(f"{sec.where}.method: must be one of {list(MODEL_METHODS)}, got {method!r}")
@@ -221,6 +235,7 @@ def _search(sec: _Section, value_iteration: bool, columns=()) -> SearchSettings:
                           operon_seconds=sec.float("operon_seconds", 0.0, 86400.0, default=60.0, open_lo=True))
 
 
+VALUE_STARTS = ("zero", "baseline")
 MAX_LAG = 10
 
 
@@ -406,6 +421,10 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
     model_domain = _domain(model.section("domain", {}), layout)
     model_max_step = _bounds(model.section("max_step", {}), layout)
     model_bounds = _output_bounds(model.section("bounds", {}), layout)
+    value_settings = _search(value, True)
+    if value_settings.start == "baseline" and (spec is None or spec.baseline is None):
+        raise ConfigError(f"{source}.value.start: baseline needs a plant with a baseline controller "
+                          f"(symrl_plants.specs: baseline); the {plant} has none")
     check = top.section("physical_check", {})
     if check.doc and (spec is None or spec.model is None):
         raise ConfigError(f"{source}.physical_check: the plant {plant!r} has no simulation model in "
@@ -427,7 +446,7 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
         subsample=None if subsample is None else top.int("subsample", 10),
         seed=top.int("seed", 0, default=0),
         model=_search(model, False, layout.columns),
-        value=_search(value, True),
+        value=value_settings,
         actions=actions,
         reward=reward,
         selection_outputs=sel.vectors("initial_outputs", len(layout.outputs)),

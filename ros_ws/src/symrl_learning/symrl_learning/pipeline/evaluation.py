@@ -28,9 +28,21 @@ class HopperEq13:
     layout = NarxLayout(("y1", "y2"), 2, 1)
     input_delay = 0
 
+    def __init__(self):
+        self._u = self.on(self.layout)
+
+    @staticmethod
+    def on(layout: NarxLayout):
+        """Eq. (13) as a function of regressor rows of ``layout``, which must hold y1[k] and y1[k-1]."""
+        names = layout.regressors
+        missing = [n for n in ("y1[k]", "y1[k-1]") if n not in names]
+        if missing:
+            raise ValueError(f"the eq. (13) heuristic needs {missing} among the regressors {list(names)}")
+        i, j = names.index("y1[k]"), names.index("y1[k-1]")
+        return lambda xi: np.asarray(hopper_heuristic(xi[:, i], xi[:, j]), dtype=float)
+
     def decide(self, window) -> Decisions:
-        xi = window.regressor()  # at rest before the start: y1_{-1} = y1_0
-        u = np.asarray(hopper_heuristic(xi[:, 0], xi[:, 1]), dtype=float)
+        u = self._u(window.regressor())  # at rest before the start: y1_{-1} = y1_0
         n = len(u)
         return Decisions(u, np.full(n, -1), np.full(n, np.nan), np.zeros(n, dtype=bool))
 

@@ -30,6 +30,7 @@ import numpy as np
 
 from symrl_learning.core.model import SymbolicModel, free_run, multistep_rmse
 from symrl_learning.core.narx import NarxData, build_dataset, split_episodes
+from symrl_learning.core.vi import return_horizon
 from symrl_learning.io.bags import is_incomplete, read_custom_data, read_measurements, recover_bag
 from symrl_learning.io.jsonfile import write_json_atomic, write_text_atomic
 from symrl_learning.io.learn_config import LearnConfig, model_rows, value_rows
@@ -40,7 +41,13 @@ from symrl_learning.parallel import make_executor
 from symrl_learning.pipeline.evaluation import evaluate_starts, run_on_model
 from symrl_learning.pipeline.lags import choose_layout
 from symrl_learning.pipeline.provenance import code_version
-from symrl_learning.pipeline.value_search import check_top, run_value_iteration, select, sngp_params
+from symrl_learning.pipeline.value_search import (
+    baseline_returns,
+    check_top,
+    run_value_iteration,
+    select,
+    sngp_params,
+)
 from symrl_learning.report.expressions import readable
 from symrl_learning.report.paper import PAPER, is_paper_task
 from symrl_learning.report.plots import plot_reward_histogram, plot_runs
@@ -299,7 +306,14 @@ def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor, v_start=None
     log(f"value iteration on {int(keep.sum())} of {len(keep)} training rows"
         + (f" (value.domain {cfg.value_domain})" if cfg.value_domain else ""))
     seeds = [stage_seed(cfg.seed, 100 + r) for r in range(cfg.value.n_runs)]
-    results, vi_figures = run_value_iteration(cfg, model, xi[keep], executor, seeds, v_start)
+    start_returns = None
+    if cfg.value.start == "baseline" and v_start is None:  # (a relearn's warm start keeps the live V)
+        t0 = time.monotonic()
+        start_returns = baseline_returns(cfg, model, xi[keep])
+        log(f"value.start baseline: the {spec_of(cfg.plant).baseline} controller's discounted returns on the model "
+            f"from {len(start_returns)} rows in {time.monotonic() - t0:.1f} s (from {start_returns.min():.4g} to "
+            f"{start_returns.max():.4g}); each run fits its V_0 to them")
+    results, vi_figures = run_value_iteration(cfg, model, xi[keep], executor, seeds, v_start, start_returns)
     table, best = select(results)
     if not math.isfinite(table[best][2]):
         raise LearnError("every V-function diverged on the symbolic model; no policy to select")
@@ -324,6 +338,12 @@ def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor, v_start=None
                        f"policy on the symbolic model, from each of {len(cfg.selection_outputs)} starts at "
                        "rest, averaged over the starts."),
     }
+    if start_returns is not None:
+        selection["value_start"] = {"baseline": spec_of(cfg.plant).baseline, "rows": len(start_returns),
+                                    "steps": return_horizon(cfg.value.gamma),
+                                    "generations": cfg.value.start_generations}
+        selection["definition"] += (f" Each run's V_0 is fitted to the {spec_of(cfg.plant).baseline} controller's "
+                                    "discounted returns on the model and is a candidate itself.")
     if checked is not None:
         selection["check_top"] = [{"run": table[i][0], "iteration": table[i][1], "cumulative_reward": table[i][2],
                                    "starts_reached_on_model": n} for i, n in checked]

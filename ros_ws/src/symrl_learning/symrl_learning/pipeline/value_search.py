@@ -16,19 +16,21 @@ import contextlib
 import math
 import os
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from symrl_learning.core.policy import GreedyPolicy
 from symrl_learning.core.rollout import rewards_along
 from symrl_learning.core.value_inputs import ValueFunction, ValueInputs
-from symrl_learning.core.vi import transitions, value_iteration
+from symrl_learning.core.vi import controller_returns, return_horizon, transitions, value_iteration
 from symrl_learning.io.learn_config import LearnConfig, SearchSettings
-from symrl_learning.pipeline.evaluation import evaluate_on_model, run_on_model
+from symrl_learning.pipeline.evaluation import BASELINES, evaluate_on_model, run_on_model
 from symrl_learning.report.progress import progress_bar
 from symrl_learning.sngp.features import normalized_weights
 from symrl_learning.sngp.model import SymbolicExpression
 from symrl_learning.sngp.search import Search
+from symrl_plants.specs import spec_of
 
 
 def sngp_params(s: SearchSettings, names, value_iteration: bool) -> dict:
@@ -70,8 +72,21 @@ def _rss_mb() -> float:
         return float("nan")
 
 
-def _vi_run(job, model, cfg: LearnConfig, xi, v_start=None):
+def baseline_returns(cfg: LearnConfig, model, xi: np.ndarray) -> np.ndarray:
+    """``value.start: baseline``: the discounted return of the plant's baseline controller (the hopper's
+    eq. 13) on the model from every row of xi, over as many steps as leave 1 % of the weight out."""
+    controller = BASELINES[spec_of(cfg.plant).baseline].on(cfg.layout)
+    return controller_returns(model, cfg.layout, cfg.reward.bind(cfg.layout), controller, xi, cfg.value.gamma,
+                              return_horizon(cfg.value.gamma))
+
+
+def _vi_run(job, model, cfg: LearnConfig, xi, v_start=None, start_returns=None):
     """One value-iteration run: (run, [(iteration, score, V as a dict), ...], its figures).
+
+    ``start_returns``: a baseline's returns at the rows (``baseline_returns``); the run's V_0 is then fitted
+    to them afresh with its own seed (``value.start_generations``), and its iterations go on from that
+    population. Each run's V_0 is a candidate of its own: fits of the same returns differ in the slope
+    of V that the greedy choice reads, and so in the policy they give (README, "Beyond the heuristic").
 
     The figures: wall seconds, and the worker's resident memory after the first
     and after the last iteration and its peak in between (MB), which show that
@@ -100,12 +115,18 @@ def _vi_run(job, model, cfg: LearnConfig, xi, v_start=None):
         # Through its dict, so V is scored exactly as the policy file will hold it.
         return ValueFunction(SymbolicExpression.from_dict(v.to_dict()), inputs)
 
+    if start_returns is not None:
+        start = replace(search, n_generations=s.start_generations)
+        state, v = start.fit(x, np.asarray(start_returns, dtype=np.float64), w, seed, names, None)
+        v_start = ValueFunction(SymbolicExpression.from_dict(v.to_dict()), inputs)
     out, rss = [], []
     for j, v, _ in value_iteration(tr, s.gamma, s.n_iterations, fit_next, v_start=v_start):
         policy = greedy_policy(cfg, model, v, reward)
         out.append((j, symbolic_score(policy, cfg.selection_outputs, cfg.selection_horizon), v.to_dict()))
         if j:
             rss.append(_rss_mb())
+    if not rss:  # no iterations (a baseline's V_0 alone)
+        rss.append(_rss_mb())
     figures = {"seconds": time.perf_counter() - t0, "rss_first_mb": rss[0], "rss_last_mb": rss[-1],
                "rss_peak_mb": max(rss)}
     return r, out, figures
@@ -117,10 +138,12 @@ def greedy_policy(cfg: LearnConfig, model, v: ValueFunction, reward) -> GreedyPo
     return GreedyPolicy(cfg.layout, model, v, np.array(cfg.actions), reward, cfg.value.gamma, cfg.input_delay)
 
 
-def run_value_iteration(cfg: LearnConfig, model, xi: np.ndarray, executor, seeds, v_start=None):
+def run_value_iteration(cfg: LearnConfig, model, xi: np.ndarray, executor, seeds, v_start=None,
+                        start_returns=None):
     """Every run's (iteration, score, V dict) list, by run index, and every run's figures (see _vi_run).
 
-    ``v_start``: every run's V_0 (a ValueFunction; default 0)."""
+    ``v_start``: every run's V_0 (a ValueFunction; default 0); ``start_returns``: each run fits its own V_0 to
+    these returns at the rows (``baseline_returns``)."""
     results: dict[int, list] = {}
     figures: dict[int, dict] = {}
     best = -math.inf
@@ -128,6 +151,8 @@ def run_value_iteration(cfg: LearnConfig, model, xi: np.ndarray, executor, seeds
     shared = dict(model=model, cfg=cfg, xi=xi)
     if v_start is not None:  # only then: the shared data of a plain learn stay as they were
         shared["v_start"] = v_start
+    if start_returns is not None:
+        shared["start_returns"] = start_returns
     runs = executor.map_unordered(_vi_run, list(enumerate(seeds)), shared)
     with bar, contextlib.closing(runs):
         for r, out, fig in runs:
