@@ -32,16 +32,15 @@ import time
 import numpy as np
 
 from symrl_learning.core.narx import Episode, NarxLayout, build_dataset
+from symrl_learning.report.paper import PAPER as PAPER_FIGURES
 from symrl_learning.report.progress import progress_bar
 from symrl_learning.sngp import ARM_SET, HOPPER_SET, fit_runs, rmse
 from symrl_plants.heuristics import hopper_heuristic
 from symrl_plants.specs import make_plant, spec_of
 
-PAPER = {  # best / median validation RMSE of Table I's experiments (section III)
-    "arm": (4.43e-3, 1.02e-2),
-    "hopper_y1": (2.30e-6, 2.40e-6),
-    "hopper_y2": (5.55e-6, 1.11e-4),
-}
+# best / median validation RMSE of Table I's experiments (section III), per problem
+PAPER = {"arm": PAPER_FIGURES["arm"]["model_rmse"]["alpha"], "hopper_y1": PAPER_FIGURES["hopper"]["model_rmse"]["y1"],
+         "hopper_y2": PAPER_FIGURES["hopper"]["model_rmse"]["y2"]}
 PAPER_MIN_PER_RUN = 10.0
 
 

@@ -5,11 +5,14 @@ from __future__ import annotations
 from symrl_plants.specs import spec_of
 
 # Model validation RMSE (best, median over 30 runs) and the selected V-function's
-# cumulative reward (best, median over all V-functions), per plant.
+# cumulative reward (best, median over all V-functions), per plant; the reward is a sum over
+# reward_horizon steps from the paper's starts (as the paper's configs select), so it stands
+# beside ours only at that horizon.
 PAPER = {
-    "arm": {"model_rmse": {"alpha": (4.43e-3, 1.02e-2)}, "reward": (-25.0, -729.0)},
-    "hopper": {"model_rmse": {"y1": (2.30e-6, 2.40e-6), "y2": (5.55e-6, 1.11e-4)}, "reward": (-3.79e3, -3.95e3)},
-    "pendulum": {"model_rmse": {"alpha": (3.96e-3, 5.14e-3)}, "reward": (-28.3, -869.0)},
+    "arm": {"model_rmse": {"alpha": (4.43e-3, 1.02e-2)}, "reward": (-25.0, -729.0), "reward_horizon": 100},
+    "hopper": {"model_rmse": {"y1": (2.30e-6, 2.40e-6), "y2": (5.55e-6, 1.11e-4)}, "reward": (-3.79e3, -3.95e3),
+               "reward_horizon": 1000},
+    "pendulum": {"model_rmse": {"alpha": (3.96e-3, 5.14e-3)}, "reward": (-28.3, -869.0), "reward_horizon": 100},
 }
 
 # What the paper claims of the selected policy on the physical model.

@@ -105,7 +105,7 @@ def learn_summary(s: dict) -> str:
     sel = s["selection"]
     header = ["", "selected" if sel.get("check_top") else "best (selected)", "median", "V-functions"]
     row = ["reward", f"{sel['cumulative_reward']:.4g}", f"{sel['median_reward']:.4g}", sel["n_value_functions"]]
-    if paper:
+    if paper and paper.get("reward_horizon") == sel.get("horizon_steps"):  # the same sum, or none beside it
         header[3:3] = ["paper best", "paper median"]
         row[3:3] = [f"{paper['reward'][0]:.4g}", f"{paper['reward'][1]:.4g}"]
     lines += ["## V-functions (cumulative reward on the symbolic model)", "", sel["definition"], "",
