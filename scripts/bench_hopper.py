@@ -6,8 +6,8 @@
 
 Per seed: the paper's hopper protocol recorded over ROS (plant_sim, excitation, recorder in lockstep;
 config/protocol_hopper.yaml; or one --bag for every seed), learn (config/learn_hopper.yaml at --preset),
-and the selected policy on the physical model for 10 s from both of the paper's starts (the default state
-and a ground contact), beside eq. (13) from the same starts. The target: more reward than the heuristic
+and learn's physical check: the selected policy on the physical model for 10 s from both of the paper's
+starts (the default state and a ground contact), beside eq. (13) from the same starts. The target: more reward than the heuristic
 from both starts, in every seed.
 """
 
@@ -24,11 +24,9 @@ from ament_index_python.packages import get_package_share_directory
 
 from symrl_learning.cli.collect import collect
 from symrl_learning.io.learn_config import load_config
-from symrl_learning.io.policy_file import load_policy
-from symrl_learning.pipeline.evaluation import evaluate_starts
 from symrl_learning.pipeline.learn import learn
 from symrl_learning.report.tables import markdown_table
-from symrl_plants.specs import HOPPER, make_plant
+from symrl_plants.specs import HOPPER
 
 DURATION_S = 10.0
 
@@ -49,20 +47,22 @@ def main() -> int:
         return 2
     share = Path(get_package_share_directory("symrl_learning")) / "config"
     cfg = load_config(share / "learn_hopper.yaml", None if args.preset == "paper" else args.preset)
-    plant = make_plant("hopper")
+    if [list(x) for x in cfg.check_states] != [list(x) for x in HOPPER.starts] or cfg.check_duration_s != DURATION_S:
+        print(f"bench_hopper: preset {args.preset}'s physical_check is not the paper's two starts over "
+              f"{DURATION_S:g} s", file=sys.stderr)
+        return 2
     rows, gains = [], []
     for seed in args.seeds:
         out = args.out / f"seed{seed}"
         t0 = time.perf_counter()
         bag = args.bag or collect(out, "hopper", share / "protocol_hopper.yaml", "hopper_paper", seed)
-        learn([bag], replace(cfg, seed=seed), out / "learn", args.jobs)
-        results, _ = evaluate_starts(plant, load_policy(out / "learn" / "policy.json").policy, HOPPER.starts,
-                                     DURATION_S)
-        gain = [(r.cumulative_reward - r.baseline_reward) / abs(r.baseline_reward) for r in results]
+        # learn's physical check is the judge: the policy and eq. (13) from the paper's starts for 10 s
+        results = learn([bag], replace(cfg, seed=seed), out / "learn", args.jobs)["physical_check"]
+        gain = [(r["cumulative_reward"] - r["baseline_reward"]) / abs(r["baseline_reward"]) for r in results]
         gains.append(gain)
-        hops = all(r.reached for r in results)
+        hops = all(r["reached"] for r in results)
         rows.append([seed, "yes" if hops else "no"]
-                    + [f"{r.cumulative_reward:.0f} ({r.baseline_reward:.0f}, {100 * g:+.2f} %)"
+                    + [f"{r['cumulative_reward']:.0f} ({r['baseline_reward']:.0f}, {100 * g:+.2f} %)"
                        for r, g in zip(results, gain)]
                     + [f"{time.perf_counter() - t0:.0f}"])
         print(f"seed {seed}: " + ", ".join(f"{100 * g:+.2f} %" for g in gain) + " against eq. (13)", flush=True)

@@ -339,10 +339,11 @@ def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor, v_start=None
                        "rest, averaged over the starts."),
     }
     if start_returns is not None:
-        selection["value_start"] = {"baseline": spec_of(cfg.plant).baseline, "rows": len(start_returns),
+        baseline = spec_of(cfg.plant).baseline
+        selection["value_start"] = {"baseline": baseline, "rows": len(start_returns),
                                     "steps": return_horizon(cfg.value.gamma),
                                     "generations": cfg.value.start_generations}
-        selection["definition"] += (f" Each run's V_0 is fitted to the {spec_of(cfg.plant).baseline} controller's "
+        selection["definition"] += (f" Each run's V_0 is fitted to the {baseline} controller's "
                                     "discounted returns on the model and is a candidate itself.")
     if checked is not None:
         selection["check_top"] = [{"run": table[i][0], "iteration": table[i][1], "cumulative_reward": table[i][2],
