@@ -28,6 +28,7 @@ import yaml
 from symrl_common.processes import executable
 from symrl_learning.cli.evaluate import evaluate
 from symrl_learning.cli.learn import main as learn_main
+from symrl_learning.core.criterion import Criterion
 from symrl_learning.io.bags import read_custom_data, read_measurements
 from symrl_learning.io.excitation_protocol import load_protocol
 from symrl_learning.io.policy_file import load_policy
@@ -97,8 +98,8 @@ def test_ros_lockstep_run_matches_the_pure_engine_exactly(story, tmp_path):
     out, _ = story
     ros = json.loads((out / "evaluate" / "results.json").read_text())
     assert ros["engine"] == "ros" and ros["mode"] == "lockstep"
-    _, runs, _, _ = evaluate(out / "learn" / "policy.json", "arm", "pure", duration_s=ros["duration_s"],
-                             out=tmp_path / "pure")
+    runs = evaluate(out / "learn" / "policy.json", "arm", "pure", Criterion(duration_s=ros["duration_s"]),
+                    out=tmp_path / "pure").run
     for i, traj in enumerate(ros["trajectories"]):
         np.testing.assert_array_equal(runs.y[i], np.array(traj["y"]))
         np.testing.assert_array_equal(runs.u[i], np.array(traj["u"]))

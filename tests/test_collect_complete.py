@@ -7,14 +7,15 @@ bag's tail without an error; the plant now exits only when the recorder has
 acknowledged every sample, and learn checks each episode against the protocol.
 """
 
+import logging
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from symrl_learning.cli.collect import collect
 from symrl_learning.core.narx import split_episodes
 from symrl_learning.io.bags import read_custom_data, read_measurements
-from symrl_learning.pipeline.learn import check_episodes
+from symrl_learning.pipeline.collect import collect
+from symrl_learning.pipeline.data import check_episodes
 
 RUNS = 30
 AT_ONCE = 3  # recordings running together (each in a namespace of its own): a busier machine, a shorter test
@@ -60,13 +61,14 @@ def test_every_recording_holds_every_sample(ros_domain, tmp_path):
     assert np.max(np.abs(free[0] - free[1])) > 1e-3
 
 
-def test_learn_names_a_recording_that_lost_its_tail(tmp_path, capsys):
+def test_learn_names_a_recording_that_lost_its_tail(tmp_path, caplog):
     from symrl_learning.core.narx import Episode
 
     short = [Episode(np.zeros((n, 1)), np.zeros(n - 1), "b", 0) for n in (1, 151, 41, 17)]
-    assert check_episodes("bag0", short, "151,41,41") is False
-    err = capsys.readouterr().err
-    assert "bag0: incomplete recording: 209 of 233 samples (episode 2 has 17 samples, the protocol gave 41)" in err
+    with caplog.at_level(logging.WARNING, logger="symrl_learning"):
+        assert check_episodes("bag0", short, "151,41,41") is False
+    assert "bag0: incomplete recording: 209 of 233 samples (episode 2 has 17 samples, the protocol gave 41)" in \
+        caplog.text
     whole = [Episode(np.zeros((n, 1)), np.zeros(n - 1), "b", 0) for n in (1, 151, 41, 41)]
     assert check_episodes("bag0", whole, "151,41,41") is True  # the plant's own step 0 first is not the protocol's
     assert check_episodes("bag0", whole, None) is None

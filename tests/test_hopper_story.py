@@ -46,8 +46,9 @@ CONFIG = ROOT / "ros_ws" / "src" / "symrl_learning" / "config"
 
 @pytest.fixture(scope="module")
 def hopper_story(ros_domain_module, tmp_path_factory):
-    from symrl_learning.cli.collect import collect
+    from symrl_learning.pipeline.collect import collect
     from symrl_learning.cli.evaluate import evaluate
+    from symrl_learning.core.criterion import Criterion
 
     out = tmp_path_factory.mktemp("hopper")
     bag = collect(out, "hopper", CONFIG / "protocol_hopper.yaml", "hopper_paper", seed=0)
@@ -55,8 +56,8 @@ def hopper_story(ros_domain_module, tmp_path_factory):
                           "--seed", "0", "--jobs", "2", "--out", str(out / "learn")],
                          capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
-    results, _, _, _ = evaluate(out / "learn" / "policy.json", "hopper", engine="ros", mode="lockstep",
-                                duration_s=10.0, out=out / "evaluate")
+    results = evaluate(out / "learn" / "policy.json", "hopper", "ros", Criterion(duration_s=10.0),
+                       out=out / "evaluate").results
     return out, bag, results
 
 

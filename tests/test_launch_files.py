@@ -27,11 +27,11 @@ from symrl_msgs.msg import Command
 
 from symrl_common.processes import executable
 from symrl_common.qos import COMMAND_QOS
-from symrl_learning.cli.collect import episode_samples
+from symrl_learning.pipeline.collect import episode_samples
 from symrl_learning.core.narx import split_episodes
 from symrl_learning.io.bags import read_measurements
 from symrl_learning.io.excitation_protocol import load_protocol
-from symrl_learning.pipeline.learn import check_episodes
+from symrl_learning.pipeline.data import check_episodes
 
 ROOT = Path(__file__).resolve().parents[1]
 INSTALLED = sorted(ROOT.glob("ros_ws/install/*/share/*/launch/*.launch.yaml"))

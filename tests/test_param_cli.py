@@ -88,7 +88,7 @@ def graph(ros_domain_module, tmp_path_factory):
 def expected(refine: bool) -> float:
     """The pure engine's command after two measurements at (ALPHA, U_APPLIED)."""
     loaded = load_policy(POLICY)
-    window = RegressorWindow.for_policy(loaded.policy, rest_start=False)
+    window = RegressorWindow.for_policy(loaded.policy, start_at_rest=False)
     for k in (0, 1):
         window.push(k, np.array([ALPHA]), U_APPLIED)
     return float(decide(loaded.policy, window, 0.0, refine).u[0])

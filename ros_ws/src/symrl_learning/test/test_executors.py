@@ -266,7 +266,7 @@ y = X[:, 0] * X[:, 1] + X[:, -1]
 w = np.full(len(y), 1 / len(y))
 run = _one_run((0, 5), Search(population_size=100, n_generations=40, epoch_length=20), cols, X, y, X, y, w, None,
                False, False)
-assert np.isfinite(run[2])
+assert np.isfinite(run.val_rmse)
 lin = {"alpha[k]": 1.9, "alpha[k-1]": -0.9, "u[k]": 0.02}
 model = SymbolicModel(cfg.layout, {"alpha": SymbolicExpression(tuple(Var(cols.index(c)) for c in lin),
                                                                 tuple(lin.values()), 0.0, cols)})

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from symrl_learning.io.learn_config import ConfigError, load_config, model_rows, parse_config
+from symrl_learning.io.learn_config import ConfigError, load_config, parse_config
 from symrl_learning.io.yamlfile import load_yaml_text
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
@@ -43,7 +43,7 @@ def test_plant_facts_come_from_the_spec():
 
 def test_presets_merge_over_the_top_level():
     cfg = parse_config(arm_doc(), "cfg.yaml", "tiny")
-    assert cfg.model.population_size == 100 and cfg.model.n_epochs == 2 and cfg.selection_horizon == 40
+    assert cfg.model.population_size == 100 and cfg.model.n_epochs == 2 and cfg.selection.horizon == 40
     assert cfg.model.max_depth == 7  # not in the preset: the top level's
     assert "no preset 'huge'" in refused(arm_doc(), preset="huge")
 
@@ -174,7 +174,7 @@ def test_model_row_rules_keep_bad_rows_out_and_count_them():
     doc["model"].update(domain={"alpha": [-1.0, 2.5]}, max_step={"alpha": 0.5}, skip_after_reset=1)
     cfg = parse_config(doc, "cfg.yaml")
     data = narx_data()  # rows k = 1..8 of each episode: 16 rows
-    keep, dropped = model_rows(cfg, data)
+    keep, dropped = cfg.rows.model_rows(cfg.layout, data)
     # max_step: the rows whose lags or target touch the glitch at k = 5 (k = 4, 5, 6) of episode a;
     # domain: episode b's rows with alpha above 2.5; skip_after_reset: k = 1 of each episode (first_row is 1).
     assert dropped["max_step alpha"] == 3
@@ -183,7 +183,7 @@ def test_model_row_rules_keep_bad_rows_out_and_count_them():
     assert not keep[(data.episode == 0) & (data.k == 1)].any() and not keep[(data.episode == 0) & (data.k == 5)].any()
     assert keep[(data.episode == 0) & (data.k == 2)].all()
     plain = parse_config(arm_doc(), "cfg.yaml")
-    keep, dropped = model_rows(plain, data)
+    keep, dropped = plain.rows.model_rows(plain.layout, data)
     assert keep.all() and dropped == {}
 
 
@@ -215,10 +215,10 @@ def test_the_swing_up_config_parses_as_its_own_task():
     for preset in [None, "demo", "small"]:
         cfg = load_config(CONFIG / "learn_arm_swingup.yaml", preset)
         assert cfg.plant == "arm" and cfg.angles == ("alpha",) and cfg.actions == tuple(range(-3, 4))
-        assert cfg.reward.reference == pytest.approx(np.pi) and cfg.check_reach_within_s == 10.0
-        assert cfg.check_start_at_rest
+        assert cfg.reward.reference == pytest.approx(np.pi) and cfg.criterion.reach_within_s == 10.0
+        assert cfg.criterion.start_at_rest
     paper = load_config(CONFIG / "learn_arm.yaml")
-    assert paper.check_reach_within_s == 5.0 and not paper.check_start_at_rest  # the paper's arm claim, as run
+    assert paper.criterion.reach_within_s == 5.0 and not paper.criterion.start_at_rest  # the paper's arm claim, as run
     doc = arm_doc()
     doc["physical_check"]["start_at_rest"] = "yes"
     assert "physical_check.start_at_rest: must be true or false" in refused(doc)
@@ -249,11 +249,11 @@ def test_extra_library_terms_are_checked_against_the_layout():
 
 
 def test_selection_check_top_is_off_by_default_and_checked():
-    assert load_config(CONFIG / "learn_arm.yaml").selection_check_top == 0  # the paper's selection: by reward
-    assert load_config(CONFIG / "learn_arm_swingup.yaml").selection_check_top == 20
+    assert load_config(CONFIG / "learn_arm.yaml").selection.check_top == 0  # the paper's selection: by reward
+    assert load_config(CONFIG / "learn_arm_swingup.yaml").selection.check_top == 20
     doc = arm_doc()
     doc["selection"]["check_top"] = 5
-    assert parse_config(doc, "cfg.yaml").selection_check_top == 5
+    assert parse_config(doc, "cfg.yaml").selection.check_top == 5
     doc["selection"]["check_top"] = -1
     assert "selection.check_top: must be an integer >= 0, got -1" in refused(doc)
 
@@ -263,7 +263,7 @@ def test_value_start_is_zero_by_default_and_baseline_needs_a_plant_with_one():
     assert paper.value.start == "zero" and paper.value.n_iterations == 100  # the paper's V_0 = 0
     story = load_config(CONFIG / "learn_hopper.yaml", "story")
     assert story.value.start == "baseline" and story.value.start_generations == 2000
-    assert story.value.n_iterations == 0 and story.selection_horizon == 5000
+    assert story.value.n_iterations == 0 and story.selection.horizon == 5000
     doc = load_yaml_text((CONFIG / "learn_hopper.yaml").read_text())
     doc["value"].update(start="baseline")
     del doc["value"]["n_iterations"]

@@ -11,7 +11,7 @@ from symrl_learning.core.narx import Episode, NarxLayout, build_dataset
 from symrl_learning.io.model_file import load_model, save_model
 from symrl_learning.io.policy_file import load_policy
 from symrl_learning.io.yamlfile import load_yaml_text
-from symrl_learning.learners import fit_basis_model
+from symrl_learning.learners import Fold, fit_basis_model
 from symrl_learning.learners.basis import library
 from symrl_learning.sngp import parse, to_text
 
@@ -39,8 +39,9 @@ def test_the_library_is_monomials_then_the_function_sets_unary_functions():
 @pytest.mark.parametrize("method", ["least_squares", "sindy"])
 def test_a_model_in_the_library_is_found_exactly(rows, method):
     Xt, yt, Xv, yv = rows
-    expr, train, val, seconds = fit_basis_model(method, Xt, yt, Xv, yv, NAMES, ("sin", "cos"), 2)
-    assert val < 1e-12 and train < 1e-12 and seconds < 30
+    fit = fit_basis_model(method, Fold(Xt, yt), Fold(Xv, yv), NAMES, ("sin", "cos"), 2)
+    expr = fit.expr
+    assert fit.val_rmse < 1e-12 and fit.train_rmse < 1e-12 and fit.seconds < 30
     if method == "sindy":  # sparse: exactly the true terms are left
         assert sorted(to_text(f) for f in expr.features) == sorted(["x0", "x1", "(x2 * x3)", "sin(x0)"])
         np.testing.assert_allclose(sorted(expr.coef), sorted([1.9, -0.9, 0.05, -0.02]), rtol=1e-9)
@@ -49,21 +50,19 @@ def test_a_model_in_the_library_is_found_exactly(rows, method):
 def test_an_extra_term_in_the_columns_names_is_fitted_with_the_library(rows):
     Xt, yt, Xv, yv = rows
     friction = np.sign(Xt[:, 0] - Xt[:, 1])  # no column alone holds it
-    expr, _, val_plain, _ = fit_basis_model("least_squares", Xt, yt + 0.3 * friction, Xv,
-                                            yv + 0.3 * np.sign(Xv[:, 0] - Xv[:, 1]), NAMES, ("sin",), 2)
-    assert val_plain > 1e-2
-    expr, _, val, _ = fit_basis_model("least_squares", Xt, yt + 0.3 * friction, Xv,
-                                      yv + 0.3 * np.sign(Xv[:, 0] - Xv[:, 1]), NAMES, ("sin",), 2,
-                                      extra=["sign(a[k] - a[k-1])"])
-    assert val < 1e-12 and to_text(expr.features[-1]) == "sign((x0 - x1))"
+    train, val = Fold(Xt, yt + 0.3 * friction), Fold(Xv, yv + 0.3 * np.sign(Xv[:, 0] - Xv[:, 1]))
+    assert fit_basis_model("least_squares", train, val, NAMES, ("sin",), 2).val_rmse > 1e-2
+    fit = fit_basis_model("least_squares", train, val, NAMES, ("sin",), 2, extra=["sign(a[k] - a[k-1])"])
+    expr = fit.expr
+    assert fit.val_rmse < 1e-12 and to_text(expr.features[-1]) == "sign((x0 - x1))"
     assert expr.coef[-1] == pytest.approx(0.3)
     with pytest.raises(ValueError, match=r"'sign\(b\[k\]\)'.*the columns are"):
-        fit_basis_model("least_squares", Xt, yt, Xv, yv, NAMES, (), 1, extra=["sign(b[k])"])
+        fit_basis_model("least_squares", Fold(Xt, yt), Fold(Xv, yv), NAMES, (), 1, extra=["sign(b[k])"])
 
 
 def test_a_library_model_round_trips_through_model_json(rows, tmp_path):
     Xt, yt, Xv, yv = rows
-    expr, *_ = fit_basis_model("least_squares", Xt, yt, Xv, yv, NAMES, ("sin",), 3)
+    expr = fit_basis_model("least_squares", Fold(Xt, yt), Fold(Xv, yv), NAMES, ("sin",), 3).expr
     layout = NarxLayout(("a",), 2, 2)
     save_model(tmp_path / "model.json", SymbolicModel(layout, {"a": expr}, {"a": {"val_rmse": 1.0}}))
     back = load_model(tmp_path / "model.json")
@@ -76,8 +75,8 @@ def test_an_outlier_row_can_be_weighted_out(rows):
     y_bad[7] += 50.0
     w = np.ones(len(yt))
     w[7] = 0.0
-    _, _, val_weighted, _ = fit_basis_model("least_squares", Xt, y_bad, Xv, yv, NAMES, ("sin",), 2, w_train=w)
-    _, _, val_plain, _ = fit_basis_model("least_squares", Xt, y_bad, Xv, yv, NAMES, ("sin",), 2)
+    val_weighted = fit_basis_model("least_squares", Fold(Xt, y_bad, w), Fold(Xv, yv), NAMES, ("sin",), 2).val_rmse
+    val_plain = fit_basis_model("least_squares", Fold(Xt, y_bad), Fold(Xv, yv), NAMES, ("sin",), 2).val_rmse
     assert val_weighted < 1e-10 < val_plain
 
 
@@ -211,8 +210,9 @@ def test_bad_lag_searches_are_refused_by_name(tmp_path, layout, expect):
 def test_operon_where_installed_gives_a_symrl_expression(rows):
     pytest.importorskip("pyoperon")
     Xt, yt, Xv, yv = rows
-    expr, train, val, seconds = fit_basis_model("operon", Xt, yt, Xv, yv, NAMES, ("mul", "add", "sub", "sin"), 2,
-                                                seconds=2, seed=1)
+    fit = fit_basis_model("operon", Fold(Xt, yt), Fold(Xv, yv), NAMES, ("mul", "add", "sub", "sin"), 2,
+                          seconds=2, seed=1)
+    expr, val, seconds = fit.expr, fit.val_rmse, fit.seconds
     # Two seconds of search on an easy target: far better than the mean, and reloadable text.
     assert val < 0.1 * np.std(yv) and seconds < 30
     assert [to_text(parse(t, 4)) for t in expr.feature_texts] == expr.feature_texts
@@ -240,9 +240,10 @@ def test_a_bounded_output_is_fitted_inside_its_clip(bounds):
     at = np.isclose(y, bounds[0]) if bounds[0] is not None else np.isclose(y, bounds[1])
     assert 0.1 < at.mean() < 0.7  # the limit is hit often: a smooth model cannot fit this
     train, val = data.split(2 / 3, 0)
-    args = (train.X, train.Y[:, 0], val.X, val.Y[:, 0], layout.columns, (), 2)
-    _, _, plain, _ = fit_basis_model("least_squares", *args)
-    expr, _, clipped, _ = fit_basis_model("least_squares", *args, bounds=bounds)
+    args = (Fold(train.X, train.Y[:, 0]), Fold(val.X, val.Y[:, 0]), layout.columns, (), 2)
+    plain = fit_basis_model("least_squares", *args).val_rmse
+    fit = fit_basis_model("least_squares", *args, bounds=bounds)
+    expr, clipped = fit.expr, fit.val_rmse
     assert plain > 1e-3 and clipped < 1e-9, (plain, clipped)
     lo, hi = bounds
     pred = expr.predict(val.X)
@@ -267,8 +268,8 @@ def test_learn_refits_sngp_s_best_run_and_the_lag_screen_inside_model_bounds(tmp
     layout = NarxLayout(("alpha",), 2, 2, "u")
     train, val = build_dataset(episodes, layout).split(2 / 3, 0)
     plain, _, _ = fit_process_model(replace(cfg, layout=layout), train, val, InlineExecutor())
-    bounded, _, _ = fit_process_model(replace(cfg, layout=layout, model_bounds={"alpha": (0.0, None)}), train,
-                                      val, InlineExecutor())
+    floor = replace(cfg.model, bounds={"alpha": (0.0, None)})
+    bounded, _, _ = fit_process_model(replace(cfg, layout=layout, model=floor), train, val, InlineExecutor())
     # At this tiny budget the gain depends on the seed: measured over config seeds 0-7, the bounded refit's
     # validation RMSE was 4.0x to 1366x below the plain one's (seed 0: 5.5x) with the pinned numerics of
     # sngp/kernels.py, 2.5x to 547x with the BLAS ones before; a plain fit stays near 0.02 (it cannot
@@ -276,8 +277,7 @@ def test_learn_refits_sngp_s_best_run_and_the_lag_screen_inside_model_bounds(tmp
     assert bounded.metrics["alpha"]["val_rmse"] < plain.metrics["alpha"]["val_rmse"] / 3
     assert bounded.predict(val.X).min() >= 0.0
     # The screen fits inside the clip too, so it sees the true order (ny 2, nu 2), not the floor's blur.
-    screened, table = choose_layout(replace(cfg, lag_search=((1, 2, 3), (1, 2)), model_bounds={"alpha": (0.0, None)},
-                                            model=replace(cfg.model, degree=2)),
+    screened, table = choose_layout(replace(cfg, lag_search=((1, 2, 3), (1, 2)), model=replace(floor, degree=2)),
                                     lambda lay: build_dataset(episodes, lay))
     assert (screened.layout.ny, screened.layout.nu) == (2, 2), table
 
@@ -302,7 +302,7 @@ def test_bad_model_bounds_are_refused_by_name(tmp_path, bounds, expect):
         load_config(tmp_path / "c.yaml")
     doc["model"]["bounds"] = {"alpha": [0.0, None]}
     (tmp_path / "ok.yaml").write_text(yaml.safe_dump(doc))
-    assert load_config(tmp_path / "ok.yaml").model_bounds == {"alpha": (0.0, None)}
+    assert load_config(tmp_path / "ok.yaml").model.bounds == {"alpha": (0.0, None)}
 
 
 def test_the_comparison_s_verdict_gives_the_error_ratio_of_every_output():

@@ -24,8 +24,9 @@ def pair():
 def test_the_model_check_sees_the_limit_cycle_the_selection_reward_does_not(pair):
     cfg, current, candidate = pair
     model = candidate.policy.model  # the new model: the candidate's own
-    reward = symbolic_score(candidate.policy, cfg.selection_outputs, cfg.selection_horizon)
-    cur_reward = symbolic_score(current.policy, cfg.selection_outputs, cfg.selection_horizon, plant_model=model)
+    reward = symbolic_score(candidate.policy, cfg.selection.initial_outputs, cfg.selection.horizon)
+    cur_reward = symbolic_score(current.policy, cfg.selection.initial_outputs, cfg.selection.horizon,
+                                plant_model=model)
     assert reward > cur_reward  # the selection reward prefers the candidate
     reached, cur_reached = reached_on_model(cfg, candidate.policy, model), reached_on_model(cfg, current.policy, model)
     assert reached <= 2 and cur_reached >= 14  # measured: 0 and 16 of 16
@@ -33,7 +34,7 @@ def test_the_model_check_sees_the_limit_cycle_the_selection_reward_does_not(pair
                "current_rmse_held_out": 2.96e-3}  # the run's held-out errors
     assert accept(figures)[0]  # the rule before the model check let it in
     ok, why = accept(dict(figures, candidate_reached_on_new=reached, current_reached_on_new=cur_reached,
-                          model_check_starts=len(cfg.selection_outputs)))
+                          model_check_starts=len(cfg.selection.initial_outputs)))
     assert not ok and f"from {reached} of 16 starts, the current policy from {cur_reached}" in why
 
 

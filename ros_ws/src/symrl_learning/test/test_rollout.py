@@ -53,7 +53,7 @@ def test_the_window_fills_once_the_delayed_decisions_are_known():
     safe = []
     for k in range(4):
         w.push(k, [0.5], 0.0)
-        safe.append(bool(decide(pol, w, safe_u=0.25).safe[0]))
+        safe.append(bool(decide(pol, w, safe_input=0.25).safe[0]))
         if k == 1:  # what is on the way after the warm-up: the two safe inputs
             np.testing.assert_array_equal(w.pending_inputs(), [[0.25, 0.25]])
     # Steps 0 and 1 send the safe input: until then nothing known is on the way.
@@ -88,7 +88,7 @@ def test_many_starts_at_once_give_each_start_its_own_run_exactly():
 
 
 def model_run(pol, starts, n):
-    run = rollout(ModelPlant(LAYOUT, pol.model), Greedy(pol), starts, n, plant_delay=pol.input_delay, at_rest=True)
+    run = rollout(ModelPlant(LAYOUT, pol.model), Greedy(pol), starts, n, plant_delay=pol.input_delay, start_at_rest=True)
     return run.y, run.u, rewards_along(pol.reward, LAYOUT, run.y, run.u)
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.io.policy_file import load_policy
-from symrl_learning.pipeline.value_search import check_top, select, symbolic_score
+from symrl_learning.pipeline.value_search import Candidate, check_top, select, symbolic_score
 
 HERE = Path(__file__).resolve().parent
 DATA = HERE / "data" / "limit_cycle"
@@ -21,9 +21,11 @@ def test_check_top_selects_the_v_that_reaches_the_starts_over_the_one_with_more_
     chattering = json.loads((DATA / "candidate.json").read_text())["value"]
     steady = json.loads((DATA / "current.json").read_text())["value"]
     steady_policy = replace(candidate, value=load_policy(DATA / "current.json").policy.value)
-    table = [(0, 1, symbolic_score(candidate, cfg.selection_outputs, cfg.selection_horizon), chattering),
-             (1, 1, symbolic_score(steady_policy, cfg.selection_outputs, cfg.selection_horizon), steady)]
-    assert select({0: [table[0][1:]], 1: [table[1][1:]]})[1] == 0  # the reward prefers the chattering V
+    sel = cfg.selection
+    scores = [symbolic_score(candidate, sel.initial_outputs, sel.horizon),
+              symbolic_score(steady_policy, sel.initial_outputs, sel.horizon)]
+    table, best = select({0: [(1, scores[0], chattering)], 1: [(1, scores[1], steady)]})
+    assert best == 0 and table[1] == Candidate(1, 1, scores[1], steady)  # the reward prefers the chattering V
     best, checked = check_top(cfg, model, table, 2)
     assert best == 1  # the starts check does not
     (i0, n0), (i1, n1) = checked

@@ -83,7 +83,7 @@ def test_greedy_policy_is_the_argmax_and_refinement_never_worse():
     assert abs(u_ref - u_opt) < abs(policy.actions[j] - u_opt)
     assert abs(u_ref - u_opt) < 1e-3
     # Closed loop on the model, vectorised over starts: y shrinks to 0 from both sides.
-    run = rollout(ModelPlant(layout, policy.model), Greedy(policy), [[1.0], [-1.0]], 30, at_rest=True)
+    run = rollout(ModelPlant(layout, policy.model), Greedy(policy), [[1.0], [-1.0]], 30, start_at_rest=True)
     rs = rewards_along(reward, layout, run.y, run.u)
     assert np.all(np.abs(run.y[:, -1, 0]) < 0.05) and np.all(rs <= 0)
 

@@ -22,7 +22,6 @@ resynchronises on the next start-of-frame.
 from __future__ import annotations
 
 import binascii
-import math
 import struct
 from dataclasses import dataclass, field
 from enum import IntEnum, IntFlag
@@ -413,10 +412,6 @@ def decode(frame: Frame):
     return _DECODERS[msg_type](frame.payload)
 
 
-def is_finite(x: float) -> bool:
-    return isinstance(x, (int, float)) and math.isfinite(x)
-
-
 __all__ = [
     "Ack",
     "Config",
@@ -445,5 +440,4 @@ __all__ = [
     "crc16_ccitt",
     "decode",
     "encode_frame",
-    "is_finite",
 ]

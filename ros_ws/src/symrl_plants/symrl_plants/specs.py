@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 from symrl_plants.dynamics import ArmPlant, HopperPlant, Plant
+from symrl_plants.heuristics import HEURISTICS
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,9 @@ class PlantSpec:
             raise ValueError(f"plant spec {self.name}: criterion {self.criterion!r} is not settle or keeps_hopping")
         if not set(self.angles) <= set(self.outputs):
             raise ValueError(f"plant spec {self.name}: angles {self.angles} are not all outputs {self.outputs}")
+        if self.baseline is not None and self.baseline not in HEURISTICS:
+            raise ValueError(f"plant spec {self.name}: baseline {self.baseline!r} is not a heuristic "
+                             f"{sorted(HEURISTICS)}")
 
     def simulator(self, **overrides) -> Plant:
         """The simulation model with the spec's facts (and parameter overrides)."""

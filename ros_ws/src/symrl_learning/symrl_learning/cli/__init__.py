@@ -1,1 +1,1 @@
-"""Command lines: ``learn``, ``evaluate``, and ``collect`` (record a protocol run to a bag)."""
+"""Command lines: ``learn``, ``evaluate`` and ``recover``."""

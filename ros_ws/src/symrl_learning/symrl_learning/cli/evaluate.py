@@ -41,7 +41,10 @@ import numpy as np
 
 from symrl_learning.io.jsonfile import ArtifactError, write_json_atomic
 from symrl_learning.io.policy_file import check_policy_fits, load_policy
-from symrl_learning.pipeline.evaluation import evaluate_starts, judge
+from symrl_learning.core.criterion import Criterion
+from symrl_learning.core.rollout import Rollout
+from symrl_learning.pipeline.evaluation import RosRun, evaluate_starts, judge
+from symrl_learning.report.metrics import StartResult
 from symrl_learning.report.paper import is_paper_task
 from symrl_learning.report.plots import plot_runs
 from symrl_learning.report.summary import results_table
@@ -60,61 +63,81 @@ class PlantInfo:
     ts: float
 
 
-def evaluate(policy_path, plant_name=None, engine="pure", mode="lockstep", duration_s=None, tolerance=0.1,
-             reach_within_s=5.0, refine=False, out=None, starts=None, attach=False, namespace="", free_runs=0,
-             rest_s=5.0, physics=(), start_at_rest=False):
-    """(results, rollout, out dir, plant name); see the module's docstring."""
+@dataclass(frozen=True)
+class Evaluation:
+    """What ``evaluate`` gives: per-start figures, the runs, where it wrote them, the plant's name."""
+
+    results: list[StartResult]
+    run: Rollout
+    out: Path
+    plant: str
+
+
+def evaluate(policy_path, plant_name=None, engine="pure", criterion: Criterion = Criterion(duration_s=10.0), *,
+             ros: RosRun = RosRun(), refine=False, out=None, starts=None, physics=()) -> Evaluation:
+    """``criterion``: the runs' length and how a start is judged (its ``input_delay`` is the simulated
+    plant's, the pure engine's); ``ros``: how the ros engine runs; see the module's docstring."""
     loaded = load_policy(policy_path)
     plant_name = plant_name or loaded.plant
     check_policy_fits(loaded, plant_name)
     spec = spec_of(plant_name)
-    if (attach or free_runs) and engine != "ros":
+    if (ros.attach or ros.free_runs) and engine != "ros":
         raise EvaluateError("--attach and --free need --engine ros (they run the policy node on a running plant)")
-    if not attach and (spec is None or spec.model is None):
+    if not ros.attach and (spec is None or spec.model is None):
         raise EvaluateError(f"plant {plant_name!r} has no simulation model in symrl_plants, so there is "
                             "nothing to evaluate the policy on here; run it on the plant itself with "
                             "--engine ros --attach")
-    if physics and (attach or spec is None or spec.model is None):
+    if physics and (ros.attach or spec is None or spec.model is None):
         raise EvaluateError("--physics changes a simulated plant; an attached plant has its own")
     overrides = parse_physics(plant_name, physics) if physics else {}
     plant = (spec.simulator(**overrides) if spec is not None and spec.model is not None
              else PlantInfo(plant_name, loaded.ts))
-    if starts is None and not free_runs:
-        if spec is None or not spec.starts:
-            raise EvaluateError(f"plant {plant_name!r} has no default starts: give --starts (states for its "
-                                "reset service) or --free N")
-        starts = spec.starts
-    starts = [list(map(float, s)) for s in starts] if not free_runs else [[float("nan")]] * free_runs
-    duration_s = duration_s or 10.0
-    n_steps = int(round(duration_s / plant.ts))
+    starts = _starts_of(plant_name, spec, starts, ros.free_runs)
     out = Path(out) if out else Path(f"evaluate-{plant.name}-{engine}")
     out.mkdir(parents=True, exist_ok=True)
     bag = None
     if engine == "pure":
-        results, run = evaluate_starts(plant, loaded.policy, starts, duration_s, tolerance, reach_within_s, refine,
-                                       start_at_rest=start_at_rest)
+        results, run = evaluate_starts(plant, loaded.policy, starts, criterion, refine)
     else:
         from symrl_learning.nodes.evaluator import run_on_ros  # rclpy only for this engine
 
-        run, bag = run_on_ros(loaded, plant.name, plant.ts, starts, n_steps, out, mode=mode, attach=attach,
-                              namespace=namespace, free_runs=free_runs, rest_s=rest_s, refine=refine,
-                              physics=list(physics), start_at_rest=start_at_rest)
-        if free_runs:  # each free run starts where the plant rested: that sample is its start
+        run, bag = run_on_ros(loaded, plant.name, plant.ts, starts, criterion, out, ros, refine=refine,
+                              physics=list(physics))
+        if ros.free_runs:  # each free run starts where the plant rested: that sample is its start
             starts = [list(map(float, run.y[i, 0])) for i in range(len(run))]
-        results = judge(plant, loaded.policy, starts, run, tolerance, reach_within_s)
+        results = judge(plant, loaded.policy, starts, run, criterion)
+    _plot(out, loaded, plant.name, engine, starts, run)
+    doc = {"policy": loaded.path, "sha256": loaded.sha256, "plant": plant.name, "engine": engine,
+           "mode": ros.mode if engine == "ros" and not ros.attach else None, "attach": ros.attach,
+           "namespace": ros.namespace, "free_runs": ros.free_runs, "physics": overrides,
+           "duration_s": criterion.duration_s, "tolerance": criterion.tolerance, "refine": refine,
+           "start_at_rest": criterion.start_at_rest, "bag": str(bag) if bag else None,
+           "results": [r.to_dict() for r in results],
+           "trajectories": [{"y": run.y[i].tolist(), "u": run.u[i].tolist()} for i in range(len(run))]}
+    write_json_atomic(out / "results.json", doc)
+    return Evaluation(results, run, out, plant.name)
+
+
+def _starts_of(plant_name: str, spec, starts, free_runs: int) -> list:
+    """The runs' starts: those given, else the plant spec's; NaN placeholders for free runs."""
+    if free_runs:
+        return [[float("nan")]] * free_runs
+    if starts is None:
+        if spec is None or not spec.starts:
+            raise EvaluateError(f"plant {plant_name!r} has no default starts: give --starts (states for its "
+                                "reset service) or --free N")
+        starts = spec.starts
+    return [list(map(float, s)) for s in starts]
+
+
+def _plot(out: Path, loaded, plant_name: str, engine: str, starts, run) -> None:
+    """The runs, four to a PNG: outputs, reference and the input."""
     names = list(loaded.layout.outputs)
     ref = loaded.policy.reward.spec.reference
     for i in range(0, len(run), 4):
         group = [(f"x0={np.round(starts[j][0], 2)}", run.t, run.y[j], run.u[j]) for j in range(i, min(i + 4, len(run)))]
         plot_runs(out / f"runs_{i // 4:02d}.png", group, names, ref,
-                  title=f"{plant.name}, {engine} engine: policy {Path(loaded.path).name}")
-    doc = {"policy": loaded.path, "sha256": loaded.sha256, "plant": plant.name, "engine": engine,
-           "mode": mode if engine == "ros" and not attach else None, "attach": attach, "namespace": namespace,
-           "free_runs": free_runs, "physics": overrides, "duration_s": duration_s, "tolerance": tolerance,
-           "refine": refine, "start_at_rest": start_at_rest, "bag": str(bag) if bag else None, "results": [r.to_dict() for r in results],
-           "trajectories": [{"y": run.y[i].tolist(), "u": run.u[i].tolist()} for i in range(len(run))]}
-    write_json_atomic(out / "results.json", doc)
-    return results, run, out, plant.name
+                  title=f"{plant_name}, {engine} engine: policy {Path(loaded.path).name}")
 
 
 def _starts(text):
@@ -155,17 +178,20 @@ def main(argv=None):
     if args.free < 0 or args.rest_s < 0:
         ap.error("--free and --rest-s must be >= 0")
     try:
-        results, _, out, plant = evaluate(args.policy, args.plant, args.engine, args.mode, args.duration,
-                                          args.tolerance, args.reach_within, args.refine, args.out, args.starts,
-                                          args.attach, args.namespace, args.free, args.rest_s, args.physics,
-                                          args.start_at_rest)
+        criterion = Criterion(duration_s=args.duration or 10.0, tolerance=args.tolerance,
+                              reach_within_s=args.reach_within, start_at_rest=args.start_at_rest)
+        ros = RosRun(mode=args.mode, attach=args.attach, namespace=args.namespace, free_runs=args.free,
+                     rest_s=args.rest_s)
+        done = evaluate(args.policy, args.plant, args.engine, criterion, ros=ros, refine=args.refine, out=args.out,
+                        starts=args.starts, physics=args.physics)
     except (ArtifactError, EvaluateError, ValueError, FileExistsError, FileNotFoundError, TimeoutError,
             RuntimeError) as err:
         print(f"evaluate: error: {err}", file=sys.stderr)
         return 2
     loaded = load_policy(args.policy)
-    print(results_table(results, plant, is_paper_task(plant, loaded.policy.reward.spec, loaded.policy.actions)))
-    print(f"Plots and results.json in {out}/")
+    print(results_table(done.results, done.plant,
+                        is_paper_task(done.plant, loaded.policy.reward.spec, loaded.policy.actions)))
+    print(f"Plots and results.json in {done.out}/")
     return 0
 
 

@@ -26,6 +26,7 @@ could not be reached or was lost (OUT.partial is left unfinished), 130 interrupt
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import signal
 import sys
@@ -42,6 +43,7 @@ from symrl_learning.learners import METHODS, BoundsError, LearnerUnavailable
 from symrl_learning.parallel import ExecutorError, make_executor
 from symrl_learning.pipeline.compare import compare, parse_methods
 from symrl_learning.pipeline.learn import LearnError, learn
+from symrl_learning.report.progress import log_to_stderr
 from symrl_learning.report.summary import comparison_md, learn_summary
 
 
@@ -81,6 +83,7 @@ def main(argv=None):
     learner.add_argument("--compare", metavar="M1,M2,...", help="learn with each model learner (OUT/<method>/) "
                                                                  "and write OUT/comparison.md")
     args = ap.parse_args(argv)
+    log_to_stderr("learn")
     try:
         cfg = load_config(args.config, args.preset)
         if args.seed is not None:
@@ -91,7 +94,7 @@ def main(argv=None):
         with interrupt_on_signals(), make_executor(max(1, args.jobs), args.scheduler) as executor:
             link = getattr(executor, "dashboard_link", None)
             if link:
-                print(f"[learn] Dask dashboard: {link}", file=sys.stderr, flush=True)
+                logging.getLogger("symrl_learning.cli.learn").info(f"Dask dashboard: {link}")
             if methods:
                 doc = compare(args.bags, cfg, methods, Path(args.out), executor)
             else:

@@ -158,10 +158,10 @@ class GridOptimum:
         idx, w = self.grid.corners(states)
         return np.einsum("kn,kn->n", w, self.tables[t][idx])
 
-    def runs(self, starts, wait: int = 0, safe_u: float = 0.0) -> OptimalRuns:
+    def runs(self, starts, wait: int = 0, safe_input: float = 0.0) -> OptimalRuns:
         """The greedy (time-varying) policy from each start on the exact plant for N steps.
 
-        ``wait``: the first ``wait`` inputs are ``safe_u``, as a NARX controller's are while its window
+        ``wait``: the first ``wait`` inputs are ``safe_input``, as a NARX controller's are while its window
         fills from the first samples (the policy node after a reset, and the evaluation: max(ny, nu) - 1
         samples, plus its input delay); the optimum a controller that must wait can reach."""
         n, m, rho = self.n_steps, len(self.actions), self.rho
@@ -174,7 +174,7 @@ class GridOptimum:
             cand = vector_step(self.plant, np.repeat(x, m, axis=1), np.tile(self.actions, s))
             q = (rho(np.repeat(x[0], m), np.tile(self.actions, s))
                  + self.at(n + self.tail - k - 1, cand)).reshape(s, m)
-            u = self.actions[np.argmax(q, axis=1)] if k >= wait else np.full(s, float(safe_u))
+            u = self.actions[np.argmax(q, axis=1)] if k >= wait else np.full(s, float(safe_input))
             total += rho(x[0], u)
             x = vector_step(self.plant, x, u)
             xs.append(x.T.copy())

@@ -133,18 +133,18 @@ class Decisions:
     safe: np.ndarray  # (n,) True: the window was not full, or no action had a finite value
 
 
-def decide(policy: GreedyPolicy, window: RegressorWindow, safe_u: float = 0.0, refine: bool = False) -> Decisions:
+def decide(policy: GreedyPolicy, window: RegressorWindow, safe_input: float = 0.0, refine: bool = False) -> Decisions:
     """The decision for the window's newest samples; it is recorded in the window as sent."""
     n = window.batch
     if not window.full:
-        d = Decisions(np.full(n, float(safe_u)), np.full(n, -1), np.full(n, np.nan), np.ones(n, dtype=bool))
+        d = Decisions(np.full(n, float(safe_input)), np.full(n, -1), np.full(n, np.nan), np.ones(n, dtype=bool))
     else:
         xi = window.regressor()
         if window.input_delay:
             xi = policy.ahead(xi, window.pending_inputs())
         j, q = policy.best(xi)
         safe = j < 0
-        u = np.where(safe, float(safe_u), policy.actions[np.maximum(j, 0)])
+        u = np.where(safe, float(safe_input), policy.actions[np.maximum(j, 0)])
         value = np.where(safe, np.nan, q)
         index = j.copy()
         if refine:
@@ -163,7 +163,7 @@ class Greedy:
     """The greedy policy as a controller for rollout.py (what the policy node runs)."""
 
     policy: GreedyPolicy
-    safe_u: float = 0.0
+    safe_input: float = 0.0
     refine: bool = False
 
     @property
@@ -175,4 +175,4 @@ class Greedy:
         return self.policy.input_delay
 
     def decide(self, window: RegressorWindow) -> Decisions:
-        return decide(self.policy, window, self.safe_u, self.refine)
+        return decide(self.policy, window, self.safe_input, self.refine)

@@ -81,18 +81,18 @@ class PhysicalPlant:
         return np.array([self.plant.step(row, v) for row, v in zip(x, u)])
 
 
-def rollout(plant, controller, starts, n_steps: int, plant_delay: int = 0, at_rest: bool = False,
+def rollout(plant, controller, starts, n_steps: int, plant_delay: int = 0, start_at_rest: bool = False,
             keep_state: bool = True) -> Rollout:
     """``controller`` (layout, input_delay, decide(window)) on ``plant`` from each start for n_steps.
 
-    at_rest: the window starts full, as if each plant had rested at its start
+    start_at_rest: the window starts full, as if each plant had rested at its start
     (selection, and a policy node with ``start_at_rest``); otherwise it fills from
     the first samples, as the policy node's does after a reset by default, and the
     controller sends its safe input meanwhile.
     """
     x = plant.start(starts)
     s = len(x)
-    window = RegressorWindow(controller.layout, controller.input_delay, batch=s, rest_start=at_rest)
+    window = RegressorWindow(controller.layout, controller.input_delay, batch=s, start_at_rest=start_at_rest)
     y = plant.output(x)
     ys = np.empty((s, n_steps + 1, y.shape[1]))
     ys[:, 0] = y

@@ -14,7 +14,7 @@ full once d decisions (the safe inputs of the warm-up) have been sent in it.
 A window serves ``batch`` plants stepped together (a closed loop run from many
 starts at once); the policy node uses one. ``at_rest`` fills it as if each
 plant had been at rest at its first sample under u = 0 (what selection on the
-symbolic model assumes of its starts). With ``rest_start`` a reset does the same: a stretch that
+symbolic model assumes of its starts). With ``start_at_rest`` a reset does the same: a stretch that
 begins at step 0 starts full, as if the plant had rested at that first sample under u = 0,
 so the controller decides from the first sample on, as selection assumed (for plants whose resets
 leave them at rest, as every evaluation start is; a gap or a free run still fills the window).
@@ -28,10 +28,10 @@ from symrl_learning.core.narx import NarxLayout
 
 
 class RegressorWindow:
-    def __init__(self, layout: NarxLayout, input_delay: int = 0, batch: int = 1, rest_start: bool = False):
+    def __init__(self, layout: NarxLayout, input_delay: int = 0, batch: int = 1, start_at_rest: bool = False):
         self.layout = layout
         self.input_delay = int(input_delay)
-        self.rest_start = bool(rest_start)
+        self.start_at_rest = bool(start_at_rest)
         self.batch = int(batch)
         self.need = max(layout.ny, layout.nu)
         n_out = len(layout.outputs)
@@ -50,14 +50,14 @@ class RegressorWindow:
         self._rows, self._cols = np.array(rows, dtype=np.intp), np.array(cols, dtype=np.intp)
 
     @staticmethod
-    def warmup(layout: NarxLayout, input_delay: int = 0, rest_start: bool = False) -> int:
+    def warmup(layout: NarxLayout, input_delay: int = 0, start_at_rest: bool = False) -> int:
         """Samples after a reset for which a controller on this window sends its safe input."""
-        return 0 if rest_start else layout.first_row + int(input_delay)
+        return 0 if start_at_rest else layout.first_row + int(input_delay)
 
     @classmethod
-    def for_policy(cls, policy, batch: int = 1, rest_start: bool = False) -> "RegressorWindow":
+    def for_policy(cls, policy, batch: int = 1, start_at_rest: bool = False) -> "RegressorWindow":
         """The window a GreedyPolicy acts on: its layout and its input delay."""
-        return cls(policy.layout, policy.input_delay, batch, rest_start)
+        return cls(policy.layout, policy.input_delay, batch, start_at_rest)
 
     def clear(self) -> None:
         self.count = 0
@@ -81,7 +81,7 @@ class RegressorWindow:
                 self.breaks += 1
             self.count = 0
             self.n_pending = 0
-            if self.rest_start and step == 0:  # a reset: at rest at this sample (the class's docstring)
+            if self.start_at_rest and step == 0:  # a reset: at rest at this sample (the class's docstring)
                 self.at_rest(y)
         h = self.history
         h[:, :-1] = h[:, 1:].copy()

@@ -25,12 +25,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from symrl_learning.io.yamlfile import read_yaml
-from symrl_plants.heuristics import hopper_heuristic
+from symrl_plants.heuristics import HEURISTICS
 from symrl_plants.specs import spec_of
 
 FORMAT = "symrl.protocol/1"
@@ -38,19 +38,6 @@ FORMAT = "symrl.protocol/1"
 
 class ExcitationProtocolError(ValueError):
     """A protocol file that cannot be run; the message names file and field."""
-
-
-def _hopper_eq13(names: Sequence[str], history: Sequence[np.ndarray]) -> float:
-    i = list(names).index("y1")
-    y1_k = history[-1][i]
-    y1_km1 = history[-2][i] if len(history) > 1 else y1_k
-    return hopper_heuristic(y1_k, y1_km1)
-
-
-# Feedback heuristics by name: (required output names, rule(names, y_0..y_k) -> u_k).
-HEURISTICS: dict[str, tuple[tuple[str, ...], Callable]] = {
-    "hopper_eq13": (("y1",), _hopper_eq13),
-}
 
 
 @dataclass(frozen=True)
@@ -67,7 +54,10 @@ class PlannedEpisode:
         """u_k, given the outputs y_0..y_k measured in this episode."""
         if self.inputs is not None:
             return self.inputs[k]
-        return HEURISTICS[self.heuristic][1](names, history)
+        rule = HEURISTICS[self.heuristic]
+        i = list(names).index(rule.output)
+        y_k = history[-1][i]
+        return rule(y_k, history[-2][i] if len(history) > 1 else y_k)
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ import json
 import os
 import tempfile
 
-from symrl_learning.io.numbers import int_or_inf
+from symrl_common.numbers import int_or_inf
 
 MAX_FILE_BYTES = 64 * 1024 * 1024
 
@@ -75,7 +75,7 @@ def _no_duplicates(pairs):
 
 def read_json(path) -> object:
     """Strict JSON of a file: no NaN/Infinity, no duplicate keys, bounded size; an integer no double holds is
-    +-inf (io/numbers.py), for the field checks to refuse."""
+    +-inf (symrl_common/numbers.py), for the field checks to refuse."""
     try:
         with open(path, "rb") as f:
             raw = f.read(MAX_FILE_BYTES + 1)

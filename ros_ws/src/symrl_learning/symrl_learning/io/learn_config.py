@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from symrl_common.numbers import is_finite_number
+from symrl_learning.core.criterion import Criterion
 from symrl_learning.core.narx import LayoutError, NarxLayout
 from symrl_learning.core.reward import QuadraticReward, RewardError, parse_reward
 from symrl_learning.io.yamlfile import bool_fix, read_yaml
@@ -41,28 +43,126 @@ class ConfigError(ValueError):
     pass
 
 
+def _sngp_params(s, generations: int, epoch_length: int, n_climbs: int, names) -> dict:
+    """SNGPRegressor (and Search) parameters of a search section."""
+    return dict(population_size=s.population_size, n_generations=generations, epoch_length=epoch_length,
+                n_climbs=n_climbs, max_depth=s.max_depth, n_features=s.n_features, function_set=s.functions,
+                max_cancellation=s.max_cancellation, variable_names=list(names))
+
+
 @dataclass(frozen=True)
-class SearchSettings:
+class ModelSearch:
+    """Section ``model``: the process model's learner and its settings, and the clip of its outputs."""
+
     functions: tuple[str, ...]
     population_size: int
     max_depth: int
     n_features: int
     n_runs: int
-    n_epochs: int = 1  # process model: epochs x epoch_length generations
+    n_epochs: int = 1  # SNGP: epochs x epoch_length generations
     epoch_length: int = 1000
-    generations_per_iteration: int = 0  # value iteration only
-    n_iterations: int = 0
-    gamma: float = 0.0
-    method: str = "sngp"  # process model only: the learner (learners/__init__.py)
+    method: str = "sngp"  # the learner (learners/__init__.py)
     degree: int = 2  # the library learners' highest monomial degree
-    operon_seconds: float = 60.0  # model.method operon: its time budget per output
+    operon_seconds: float = 60.0  # method operon: its time budget per output
     features: tuple[str, ...] = ()  # least_squares, sindy: library terms in the columns' names (learners/basis.py)
-    # SNGP's bound on cancelling terms (sngp/search.py): the model's 1e4 by default, the V-functions' none
-    max_cancellation: float | None = None
-    # value iteration's V_0: "zero" (the paper's) or "baseline" (fitted to the plant's baseline controller's
-    # returns on the model, in start_generations generations; vi.controller_returns)
+    # SNGP's bound on cancelling terms (sngp/search.py): the model's 1e4 by default
+    max_cancellation: float | None = DEFAULT_MAX_CANCELLATION
+    bounds: dict = field(default_factory=dict)  # output -> (lo or None, hi or None): clipped there (learners/bounded.py)
+
+    def sngp_params(self, names) -> dict:
+        """SNGPRegressor parameters: the search climbs twice per epoch (the authors' scheme)."""
+        return _sngp_params(self, self.n_epochs * self.epoch_length, self.epoch_length, 2, names)
+
+
+@dataclass(frozen=True)
+class ValueSearch:
+    """Section ``value``: symbolic value iteration's SNGP settings, its V_0 and its discount."""
+
+    functions: tuple[str, ...]
+    population_size: int
+    max_depth: int
+    n_features: int
+    n_runs: int
+    generations_per_iteration: int
+    n_iterations: int
+    gamma: float
+    max_cancellation: float | None = None  # none: the paper's value iteration
+    # V_0: "zero" (the paper's) or "baseline" (fitted to the plant's baseline controller's returns on the
+    # model, in start_generations generations; vi.controller_returns)
     start: str = "zero"
     start_generations: int = 0
+
+    def sngp_params(self, names) -> dict:
+        """Search parameters: one climb per iteration's generations."""
+        return _sngp_params(self, self.generations_per_iteration, self.generations_per_iteration, 1, names)
+
+
+@dataclass(frozen=True)
+class Selection:
+    """Section ``selection``: the starts and horizon every V-function is scored over on the model."""
+
+    initial_outputs: tuple[tuple[float, ...], ...]
+    horizon: int  # steps
+    # of this many best by reward, select by starts reached on the model (0: off; value_search.check_top)
+    check_top: int = 0
+
+
+@dataclass(frozen=True)
+class PhysicalCheck:
+    """Section ``physical_check``: the selected policy on the plant's simulation model from these states
+    (none: no check), judged by ``criterion``, which also judges ``selection.check_top`` on the model."""
+
+    initial_states: tuple[tuple[float, ...], ...]
+    criterion: Criterion
+
+
+@dataclass(frozen=True)
+class RowRules:
+    """Which NARX rows the process model and value iteration learn from (``model.domain``,
+    ``model.max_step``, ``model.skip_after_reset``, ``value.domain``)."""
+
+    model_domain: dict = field(default_factory=dict)  # output -> (lo, hi): every lag and the target inside
+    max_step: dict = field(default_factory=dict)  # output -> bound: rows whose samples change by more per Ts out
+    skip_after_reset: int = 0  # the first N rows of every episode are left out of model fitting
+    value_domain: dict = field(default_factory=dict)  # output -> (lo, hi): V-iteration rows have every lag inside
+
+    def model_rows(self, layout: NarxLayout, data) -> tuple[np.ndarray, dict[str, int]]:
+        """Which rows of ``data`` the process model is fitted and validated on, and how many each rule left
+        out: every lag of the output and its target y_{k+1} inside [low, high]; no two consecutive samples
+        of the row (its lags and the target) further apart than the bound (a saturated or glitching sensor,
+        a velocity limit); not among the first N rows of an episode."""
+        keep = np.ones(len(data), dtype=bool)
+        dropped = {}
+
+        def apply(label, rule):
+            nonlocal keep
+            dropped[label] = int(np.count_nonzero(keep & ~rule))
+            keep &= rule
+
+        for name, (lo, hi) in self.model_domain.items():
+            vals = np.column_stack([_lags(layout, data.X, name), data.Y[:, layout.outputs.index(name)]])
+            apply(f"domain {name}", np.all((vals >= lo) & (vals <= hi), axis=1))
+        for name, bound in self.max_step.items():
+            # y_{k+1}, y_k, ..., newest first
+            seq = np.column_stack([data.Y[:, layout.outputs.index(name)], _lags(layout, data.X, name)])
+            apply(f"max_step {name}", np.all(np.abs(np.diff(seq, axis=1)) <= bound, axis=1))
+        if self.skip_after_reset:
+            apply("skip_after_reset", data.k - layout.first_row >= self.skip_after_reset)
+        return keep, dropped
+
+    def value_rows(self, layout: NarxLayout, xi: np.ndarray) -> np.ndarray:
+        """Which regressors enter value iteration: all lags of each bounded output inside its domain."""
+        keep = np.ones(len(xi), dtype=bool)
+        for name, (lo, hi) in self.value_domain.items():
+            lags = _lags(layout, xi, name)
+            keep &= np.all((lags >= lo) & (lags <= hi), axis=1)
+        return keep
+
+
+def _lags(layout: NarxLayout, rows: np.ndarray, name: str) -> np.ndarray:
+    """The columns of an output's lags in regressor rows, newest first."""
+    c = layout.outputs.index(name) * layout.ny
+    return rows[:, c : c + layout.ny]
 
 
 @dataclass(frozen=True)
@@ -80,28 +180,22 @@ class LearnConfig:
     split_seed: int
     subsample: int | None
     seed: int
-    model: SearchSettings
-    value: SearchSettings
+    model: ModelSearch
+    value: ValueSearch
     actions: tuple[float, ...]
     reward: QuadraticReward
-    selection_outputs: tuple[tuple[float, ...], ...]
-    selection_horizon: int
-    # selection.check_top: of this many best by reward, select by starts reached on the model (0: off)
-    selection_check_top: int
-    check_states: tuple[tuple[float, ...], ...]
-    check_duration_s: float
-    check_tolerance: float
-    check_reach_within_s: float  # a start counts when it reaches the reference within this and stays
-    check_start_at_rest: bool  # the controller decides from the first sample (core/window.py: rest_start)
-    value_domain: dict  # output -> (lo, hi): V-iteration rows have every lag of it inside
+    selection: Selection
+    check: PhysicalCheck
+    rows: RowRules
     angles: tuple[str, ...]  # periodic outputs (period 2 pi): rewards and evaluation wrap their errors
-    model_domain: dict  # output -> (lo, hi): model rows have every lag and the target inside
-    model_max_step: dict  # output -> bound: model rows whose samples change by more per Ts are left out
-    model_skip_after_reset: int  # the first N rows of every episode are left out of model fitting
-    model_bounds: dict  # output -> (lo or None, hi or None): its model is clipped there (learners/bounded.py)
     preset: str | None
     # layout lags to choose from the data ((ny options), (nu options)); None: the layout as written
     lag_search: tuple | None = None
+
+    @property
+    def criterion(self) -> Criterion:
+        """The physical check's criterion: wherever a closed loop of this config is judged."""
+        return self.check.criterion
 
 
 class _Section:
@@ -202,7 +296,7 @@ def _max_cancellation(sec: _Section, value_iteration: bool) -> float | None:
                                                 default=value)
 
 
-def _search(sec: _Section, value_iteration: bool, columns=()) -> SearchSettings:
+def _functions(sec: _Section) -> tuple[str, ...]:
     funcs = sec.raw("functions")
     if not isinstance(funcs, list) or not funcs or not all(isinstance(f, str) for f in funcs):
         raise ConfigError(f"{sec.where}.functions: must be a list of function names, got {funcs!r}")
@@ -210,29 +304,40 @@ def _search(sec: _Section, value_iteration: bool, columns=()) -> SearchSettings:
         resolve_function_set(funcs)
     except ValueError as err:
         raise ConfigError(f"{sec.where}.functions: {err}") from None
-    common = dict(functions=tuple(funcs), population_size=sec.int("population_size", 10),
-                  max_depth=sec.int("max_depth", 1), n_features=sec.int("n_features", 1), n_runs=sec.int("n_runs", 1),
-                  max_cancellation=_max_cancellation(sec, value_iteration))
-    if value_iteration:
-        start = sec.raw("start", "zero")
-        if start not in VALUE_STARTS:
-            raise ConfigError(f"{sec.where}.start: must be one of {list(VALUE_STARTS)}, got {start!r}")
-        baseline = start == "baseline"
-        if not baseline and sec.raw("start_generations", None) is not None:
-            raise ConfigError(f"{sec.where}.start_generations: only with {sec.where}.start baseline")
-        return SearchSettings(**common, generations_per_iteration=sec.int("generations_per_iteration", 1),
-                              # from a baseline's value, V_0 is a candidate itself: no iteration is needed
-                              n_iterations=(sec.int("n_iterations", 0, default=0) if baseline
-                                            else sec.int("n_iterations", 1)),
-                              gamma=sec.float("gamma", 0.0, 1.0), start=start,
-                              start_generations=sec.int("start_generations", 1, default=2000) if baseline else 0)
+    return tuple(funcs)
+
+
+def _sngp_common(sec: _Section, value_iteration: bool) -> dict:
+    """The SNGP fields the model and the value sections share."""
+    return dict(functions=_functions(sec), population_size=sec.int("population_size", 10),
+                max_depth=sec.int("max_depth", 1), n_features=sec.int("n_features", 1), n_runs=sec.int("n_runs", 1),
+                max_cancellation=_max_cancellation(sec, value_iteration))
+
+
+def _value_search(sec: _Section) -> ValueSearch:
+    start = sec.raw("start", "zero")
+    if start not in VALUE_STARTS:
+        raise ConfigError(f"{sec.where}.start: must be one of {list(VALUE_STARTS)}, got {start!r}")
+    baseline = start == "baseline"
+    if not baseline and sec.raw("start_generations", None) is not None:
+        raise ConfigError(f"{sec.where}.start_generations: only with {sec.where}.start baseline")
+    return ValueSearch(**_sngp_common(sec, True), generations_per_iteration=sec.int("generations_per_iteration", 1),
+                       # from a baseline's value, V_0 is a candidate itself: no iteration is needed
+                       n_iterations=(sec.int("n_iterations", 0, default=0) if baseline
+                                     else sec.int("n_iterations", 1)),
+                       gamma=sec.float("gamma", 0.0, 1.0), start=start,
+                       start_generations=sec.int("start_generations", 1, default=2000) if baseline else 0)
+
+
+def _model_search(sec: _Section, layout: NarxLayout) -> ModelSearch:
     method = sec.raw("method", "sngp")
     if method not in MODEL_METHODS:
         raise ConfigError(f"{sec.where}.method: must be one of {list(MODEL_METHODS)}, got {method!r}")
-    return SearchSettings(**common, n_epochs=sec.int("n_epochs", 1), epoch_length=sec.int("epoch_length", 1),
-                          method=method, degree=sec.int("degree", 1, default=2),
-                          features=_features(sec, method, columns),
-                          operon_seconds=sec.float("operon_seconds", 0.0, 86400.0, default=60.0, open_lo=True))
+    return ModelSearch(**_sngp_common(sec, False), n_epochs=sec.int("n_epochs", 1),
+                       epoch_length=sec.int("epoch_length", 1), method=method,
+                       degree=sec.int("degree", 1, default=2), features=_features(sec, method, layout.columns),
+                       operon_seconds=sec.float("operon_seconds", 0.0, 86400.0, default=60.0, open_lo=True),
+                       bounds=_output_bounds(sec.section("bounds", {}), layout))
 
 
 VALUE_STARTS = ("zero", "baseline")
@@ -304,52 +409,9 @@ def _output_bounds(sec: _Section, layout: NarxLayout) -> dict:
 
 
 def _finite(value, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not is_finite_number(value):
         raise ConfigError(f"{where}: bounds must be finite numbers or null, got {value!r}")
     return float(value)
-
-
-def model_rows(cfg: LearnConfig, data) -> tuple[np.ndarray, dict[str, int]]:
-    """Which NARX rows the process model is fitted and validated on, and how many each rule left out.
-
-    model.domain: every lag of the output and its target y_{k+1} inside [low, high];
-    model.max_step: no two consecutive samples of the row (its lags and the target)
-    further apart than the bound (a saturated or glitching sensor, a velocity limit);
-    model.skip_after_reset: not among the first N rows of an episode.
-    """
-    lay = cfg.layout
-    keep = np.ones(len(data), dtype=bool)
-    dropped = {}
-    for name, (lo, hi) in cfg.model_domain.items():
-        i = lay.outputs.index(name)
-        c = i * lay.ny
-        vals = np.column_stack([data.X[:, c : c + lay.ny], data.Y[:, i]])
-        rule = np.all((vals >= lo) & (vals <= hi), axis=1)
-        dropped[f"domain {name}"] = int(np.count_nonzero(keep & ~rule))
-        keep &= rule
-    for name, bound in cfg.model_max_step.items():
-        i = lay.outputs.index(name)
-        c = i * lay.ny
-        seq = np.column_stack([data.Y[:, i], data.X[:, c : c + lay.ny]])  # y_{k+1}, y_k, ..., newest first
-        rule = np.all(np.abs(np.diff(seq, axis=1)) <= bound, axis=1)
-        dropped[f"max_step {name}"] = int(np.count_nonzero(keep & ~rule))
-        keep &= rule
-    if cfg.model_skip_after_reset:
-        rule = data.k - lay.first_row >= cfg.model_skip_after_reset
-        dropped["skip_after_reset"] = int(np.count_nonzero(keep & ~rule))
-        keep &= rule
-    return keep, dropped
-
-
-def value_rows(cfg: LearnConfig, xi: np.ndarray) -> np.ndarray:
-    """Which regressors enter value iteration: all lags of each bounded output inside its domain."""
-    keep = np.ones(len(xi), dtype=bool)
-    lay = cfg.layout
-    for name, (lo, hi) in cfg.value_domain.items():
-        c = lay.outputs.index(name) * lay.ny
-        lags = xi[:, c : c + lay.ny]
-        keep &= np.all((lags >= lo) & (lags <= hi), axis=1)
-    return keep
 
 
 def _plant_facts(top: _Section, plant: str):
@@ -417,11 +479,7 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
     sel = top.section("selection")
     model = top.section("model")
     value = top.section("value")
-    domain = _domain(value.section("domain", {}), layout)
-    model_domain = _domain(model.section("domain", {}), layout)
-    model_max_step = _bounds(model.section("max_step", {}), layout)
-    model_bounds = _output_bounds(model.section("bounds", {}), layout)
-    value_settings = _search(value, True)
+    value_settings = _value_search(value)
     if value_settings.start == "baseline" and (spec is None or spec.baseline is None):
         raise ConfigError(f"{source}.value.start: baseline needs a plant with a baseline controller "
                           f"(symrl_plants.specs: baseline); the {plant} has none")
@@ -431,6 +489,7 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
                           "symrl_plants, so there is nothing to check on; remove the section")
     n_states = len(spec.simulator().state_names) if check.doc else 0
     subsample = top.raw("subsample", None)
+    input_delay = top.int("input_delay", 0, default=0)
     cfg = LearnConfig(
         source=source,
         name=str(top.raw("name")),
@@ -439,34 +498,34 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
         input_limits=limits,
         topic=str(top.raw("topic", "/measurement")),
         layout=layout,
-        input_delay=top.int("input_delay", 0, default=0),
+        input_delay=input_delay,
         min_rows=top.int("min_rows", 1, default=100),
         train_fraction=split.float("train_fraction", 0.05, 0.95, default=2 / 3),
         split_seed=split.int("seed", 0, default=0),
         subsample=None if subsample is None else top.int("subsample", 10),
         seed=top.int("seed", 0, default=0),
-        model=_search(model, False, layout.columns),
+        model=_model_search(model, layout),
         value=value_settings,
         actions=actions,
         reward=reward,
-        selection_outputs=sel.vectors("initial_outputs", len(layout.outputs)),
-        selection_horizon=sel.int("horizon", 1),
-        selection_check_top=sel.int("check_top", 0, default=0),
-        check_states=check.vectors("initial_states", n_states, default=()) if check.doc else (),
-        check_duration_s=check.float("duration_s", 0.0, 3600.0, default=5.0, open_lo=True),
-        check_tolerance=check.float("tolerance", 0.0, math.inf, default=0.1, open_lo=True),
-        check_reach_within_s=check.float("reach_within_s", 0.0, 3600.0, default=5.0, open_lo=True),
-        check_start_at_rest=check.bool("start_at_rest", default=False),
-        value_domain=domain,
+        selection=Selection(initial_outputs=sel.vectors("initial_outputs", len(layout.outputs)),
+                            horizon=sel.int("horizon", 1), check_top=sel.int("check_top", 0, default=0)),
+        check=PhysicalCheck(
+            initial_states=check.vectors("initial_states", n_states, default=()) if check.doc else (),
+            criterion=Criterion(duration_s=check.float("duration_s", 0.0, 3600.0, default=5.0, open_lo=True),
+                                tolerance=check.float("tolerance", 0.0, math.inf, default=0.1, open_lo=True),
+                                reach_within_s=check.float("reach_within_s", 0.0, 3600.0, default=5.0, open_lo=True),
+                                start_at_rest=check.bool("start_at_rest", default=False),
+                                input_delay=input_delay)),
+        rows=RowRules(model_domain=_domain(model.section("domain", {}), layout),
+                      max_step=_bounds(model.section("max_step", {}), layout),
+                      skip_after_reset=model.int("skip_after_reset", 0, default=0),
+                      value_domain=_domain(value.section("domain", {}), layout)),
         angles=tuple(angles),
-        model_domain=model_domain,
-        model_max_step=model_max_step,
-        model_skip_after_reset=model.int("skip_after_reset", 0, default=0),
-        model_bounds=model_bounds,
         preset=preset,
         lag_search=lag_search,
     )
-    if not cfg.selection_outputs:
+    if not cfg.selection.initial_outputs:
         raise ConfigError(f"{source}.selection.initial_outputs: needs at least one start")
     for sec in (top, split, sel, model, value, check):
         sec.done()

@@ -8,7 +8,7 @@ TRUE, False, FALSE). Those words stay the words they are, keys and values
 alike; a field that wants a boolean and gets one is refused by its format's
 checks (``bool_fix`` says how). A key given twice in one mapping is refused
 (PyYAML would keep the last silently). An integer no double holds reads as
-+-inf, for the field checks to refuse (io/numbers.py).
++-inf, for the field checks to refuse (symrl_common/numbers.py).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import yaml
 
-from symrl_learning.io.numbers import int_or_inf
+from symrl_common.numbers import int_or_inf
 
 _BOOL_TAG = "tag:yaml.org,2002:bool"
 # The words YAML 1.1 reads as booleans and YAML 1.2 (and this reader) as strings.
@@ -56,7 +56,7 @@ CoreSchemaLoader.yaml_implicit_resolvers = {
 }
 CoreSchemaLoader.add_implicit_resolver(_BOOL_TAG, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"),
                                        list("tTfF"))
-# An integer no double holds is +-inf, as in read_json (io/numbers.py).
+# An integer no double holds is +-inf, as in read_json (symrl_common/numbers.py).
 CoreSchemaLoader.add_constructor("tag:yaml.org,2002:int",
                                  lambda loader, node: int_or_inf(loader.construct_yaml_int(node)))
 

@@ -27,6 +27,7 @@ take SNGP's, and loading it never executes code.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -38,13 +39,35 @@ from symrl_learning.learners.operon import LearnerUnavailable
 METHODS = ("sngp", "least_squares", "sindy", "operon")
 BASIS_METHODS = {"least_squares": least_squares.fit, "sindy": sindy.fit}
 
-__all__ = ["METHODS", "BoundsError", "LearnerUnavailable", "fit_basis_model"]
+__all__ = ["METHODS", "BasisFit", "BoundsError", "Fold", "LearnerUnavailable", "fit_basis_model"]
 
 
-def fit_basis_model(method: str, X_train, y_train, X_val, y_val, variables, functions, degree: int,
-                    w_train=None, w_val=None, seconds: float = 60.0, seed: int = 0, bounds=None,
-                    extra=()) -> tuple:
-    """(SymbolicExpression, train RMSE, validation RMSE, seconds) of a learner other than SNGP.
+@dataclass(frozen=True)
+class Fold:
+    """Rows one output is fitted or validated on: inputs, targets, row weights (None: equal)."""
+
+    X: np.ndarray
+    y: np.ndarray
+    w: np.ndarray | None = None
+
+    @classmethod
+    def of(cls, X, y, w=None) -> "Fold":
+        return cls(np.asarray(X, float), np.asarray(y, float), w)
+
+
+@dataclass(frozen=True)
+class BasisFit:
+    """A learner's fit of one output."""
+
+    expr: object  # SymbolicExpression
+    train_rmse: float
+    val_rmse: float
+    seconds: float
+
+
+def fit_basis_model(method: str, train: Fold, val: Fold, variables, functions, degree: int = 2, *,
+                    seconds: float = 60.0, seed: int = 0, bounds=None, extra=()) -> BasisFit:
+    """One output's fit by a learner other than SNGP.
 
     ``degree``: the library's (least squares, SINDy); ``seconds`` and ``seed``: Operon's budget and seed;
     ``bounds``: (low, high) of a bounded output (bounded.py), either None for no bound on that side;
@@ -54,14 +77,13 @@ def fit_basis_model(method: str, X_train, y_train, X_val, y_val, variables, func
     from symrl_learning.sngp.runs import rmse
 
     t0 = time.perf_counter()
-    X_train, y_train = np.asarray(X_train, float), np.asarray(y_train, float)
-    X_val, y_val = np.asarray(X_val, float), np.asarray(y_val, float)
     if method == "operon":
-        expr = operon.fit(X_train, y_train, tuple(variables), functions, seconds, seed, w_train)
+        expr = operon.fit(train.X, train.y, tuple(variables), functions, seconds, seed, train.w)
     else:
         features = library(len(variables), degree, functions) + named_features(extra, variables)
-        expr = BASIS_METHODS[method](features, X_train, y_train, X_val, y_val, tuple(variables), w_train, w_val)
+        expr = BASIS_METHODS[method](features, train.X, train.y, val.X, val.y, tuple(variables), train.w, val.w)
     if bounds is not None:
-        expr = bounded.refit(expr, X_train, y_train, bounds, w_train)
+        expr = bounded.refit(expr, train.X, train.y, bounds, train.w)
     elapsed = time.perf_counter() - t0
-    return (expr, rmse(expr.predict(X_train), y_train, w_train), rmse(expr.predict(X_val), y_val, w_val), elapsed)
+    return BasisFit(expr, rmse(expr.predict(train.X), train.y, train.w), rmse(expr.predict(val.X), val.y, val.w),
+                    elapsed)

@@ -43,7 +43,9 @@ from symrl_msgs.srv import Reset
 from symrl_common import services
 from symrl_common.processes import NodeGroup, executable, ros_args
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_ALL_QOS
+from symrl_learning.core.criterion import Criterion
 from symrl_learning.core.rollout import Rollout
+from symrl_learning.pipeline.evaluation import RosRun
 
 ATTEMPTS = 3  # resets to one start before an episode that keeps losing samples is an error
 STALL_S = 5.0  # an episode that has not grown for this long while samples come has lost one
@@ -55,11 +57,11 @@ class Stalled(TimeoutError):
 
 
 class Evaluator(Node):
-    def __init__(self, namespace: str = "", safe_u: float = 0.0, listen: bool = True, **kwargs):
+    def __init__(self, namespace: str = "", safe_input: float = 0.0, listen: bool = True, **kwargs):
         """``listen``: hear the measurements from the start (free runs); else only during episodes from a
         reset (``run_from_reset``)."""
         super().__init__("evaluate", namespace=namespace or "", **kwargs)
-        self.safe_u = float(safe_u)
+        self.safe_input = float(safe_input)
         self.episode: list = []
         self.mode = None  # None: not recording; "reset": from step 0; "free": from the policy's first answer
         self.resting = False
@@ -83,7 +85,7 @@ class Evaluator(Node):
     def on_measurement(self, msg: Measurement) -> None:
         self.heard += 1
         if self.resting:
-            self.command_pub.publish(Command(step=msg.step, u=self.safe_u, action_index=-1, source="evaluate"))
+            self.command_pub.publish(Command(step=msg.step, u=self.safe_input, action_index=-1, source="evaluate"))
         if self.mode == "reset":
             if msg.step == 0 and self.episode:
                 self.episode.clear()  # the reset's step 0 arrived after older samples
@@ -196,16 +198,19 @@ class Evaluator(Node):
         self.spin_until(lambda: time.monotonic() > t_end, seconds + 1.0, "rest", check)
 
 
-def run_on_ros(loaded, plant_name: str, ts: float, starts, n_steps: int, out: Path, *, mode: str = "lockstep",
-               attach: bool = False, namespace: str = "", free_runs: int = 0, rest_s: float = 5.0,
-               refine: bool = False, physics=(), start_at_rest: bool = False) -> tuple[Rollout, Path]:
-    """Closed loop over ROS from each start (or ``free_runs`` free runs); the runs and the bag."""
+def run_on_ros(loaded, plant_name: str, ts: float, starts, criterion: Criterion, out: Path, ros: RosRun, *,
+               refine: bool = False, physics=()) -> tuple[Rollout, Path]:
+    """Closed loop over ROS from each start (or ``ros.free_runs`` free runs), ``criterion``'s duration each;
+    the runs and the bag."""
     bag = out / "bag"
     if bag.exists():
         raise FileExistsError(f"{bag} exists; choose another --out")
+    mode, attach, namespace, free_runs, rest_s = ros.mode, ros.attach, ros.namespace, ros.free_runs, ros.rest_s
+    n_steps = criterion.steps(ts)
     ns = ["-r", f"__ns:={namespace}"] if namespace else []
     policy_cmd = [executable("symrl_learning", "policy"),
-                  *ros_args(policy=loaded.path, plant=plant_name, refine=refine, start_at_rest=start_at_rest), *ns]
+                  *ros_args(policy=loaded.path, plant=plant_name, refine=refine,
+                            start_at_rest=criterion.start_at_rest), *ns]
     timeout = 60 + n_steps * ts * 3  # a free run's whole run
     with NodeGroup(out / "logs") as group:
         group.start("recorder", [executable("symrl_learning", "recorder"),

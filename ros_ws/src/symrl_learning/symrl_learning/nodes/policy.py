@@ -103,7 +103,7 @@ class PolicyNode(Node):
     def install(self, loaded) -> None:
         check_policy_fits(loaded, self.plant or None)
         self.loaded = loaded
-        self.window = RegressorWindow.for_policy(loaded.policy, rest_start=self.start_at_rest)
+        self.window = RegressorWindow.for_policy(loaded.policy, start_at_rest=self.start_at_rest)
         self.get_logger().info(
             f"policy {loaded.path} (sha256 {loaded.sha256[:12]}): outputs {list(loaded.layout.outputs)}, "
             f"{len(loaded.policy.actions)} actions, input delay {loaded.policy.input_delay}, "

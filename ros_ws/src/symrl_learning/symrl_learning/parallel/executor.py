@@ -25,11 +25,13 @@ artifacts do not depend on the executor or on how many workers it has.
 
 from __future__ import annotations
 
+import logging
 import os
-import sys
 import time
 from concurrent.futures import CancelledError, as_completed
 from typing import Callable, Iterable, Iterator
+
+log = logging.getLogger(__name__)
 
 
 class InlineExecutor:
@@ -225,8 +227,7 @@ class DaskExecutor(InlineExecutor):
                 if attempt > self.RETRIES:
                     raise  # map_unordered says the cluster went
                 why = (str(err).splitlines() or [type(err).__name__])[0]
-                print(f"[learn] Dask: the shared data did not reach every worker ({why}); sending it again",
-                      file=sys.stderr, flush=True)
+                log.warning(f"Dask: the shared data did not reach every worker ({why}); sending it again")
                 # The scheduler may drop the client's connection with the failed broadcast: the client
                 # reconnects within a second or so, or the scheduler is gone.
                 deadline = time.monotonic() + 5.0

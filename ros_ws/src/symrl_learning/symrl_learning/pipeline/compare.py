@@ -9,6 +9,7 @@ OUT.partial and renamed at the end.
 
 from __future__ import annotations
 
+import logging
 import os
 import shutil
 import tempfile
@@ -17,8 +18,11 @@ from pathlib import Path
 
 from symrl_learning.io.jsonfile import write_json_atomic, write_text_atomic
 from symrl_learning.learners import METHODS, LearnerUnavailable
-from symrl_learning.pipeline.learn import LearnError, learn, load_data, log
+from symrl_learning.pipeline.data import load_data
+from symrl_learning.pipeline.learn import LearnError, learn
 from symrl_learning.report.summary import comparison_md
+
+log = logging.getLogger(__name__)
 
 
 def parse_methods(text: str) -> list[str]:
@@ -73,13 +77,13 @@ def compare(bags, cfg, methods, out: Path, executor) -> dict:
             loaded = load_data(bags, cfg, Path(tmp))
         cfg, lag_table = loaded.cfg, loaded.lag_table
     for i, method in enumerate(methods, 1):
-        log(f"compare {i}/{len(methods)}: model.method {method}")
+        log.info(f"compare {i}/{len(methods)}: model.method {method}")
         try:
             summary = learn(bags, replace(cfg, model=replace(cfg.model, method=method)), partial / method,
                             executor=executor, lag_table=lag_table)
             rows.append(row_of(method, summary))
         except (LearnError, LearnerUnavailable) as err:  # every V diverged, no pyoperon: a row that says so
-            log(f"compare: {method}: {err}")
+            log.info(f"compare: {method}: {err}")
             rows.append(row_of(method, None, str(err)))
     doc = {"name": cfg.name, "plant": cfg.plant, "preset": cfg.preset, "methods": methods, "rows": rows}
     write_json_atomic(partial / "comparison.json", doc)

@@ -20,7 +20,7 @@ import numpy as np
 
 from symrl_learning.core.narx import NarxError, NarxLayout
 from symrl_learning.core.reward import RewardError
-from symrl_learning.learners import fit_basis_model
+from symrl_learning.learners import Fold, fit_basis_model
 
 PARSIMONY = 0.05
 EXACT = 1e-10
@@ -43,10 +43,9 @@ def screen(cfg, rows_of) -> list[dict]:
             train, val = data.split(cfg.train_fraction, cfg.split_seed)
             errs = {}
             for i, name in enumerate(layout.outputs):
-                _, _, err, _ = fit_basis_model("least_squares", train.X, train.Y[:, i], val.X, val.Y[:, i],
-                                               layout.columns, cfg.model.functions, cfg.model.degree,
-                                               bounds=cfg.model_bounds.get(name))
-                errs[name] = err
+                errs[name] = fit_basis_model("least_squares", Fold.of(train.X, train.Y[:, i]),
+                                             Fold.of(val.X, val.Y[:, i]), layout.columns, cfg.model.functions,
+                                             cfg.model.degree, bounds=cfg.model.bounds.get(name)).val_rmse
             score = float(np.exp(np.mean(np.log(np.maximum(list(errs.values()), 1e-300)))))
             scale = float(np.exp(np.mean(np.log(np.maximum(val.Y.std(axis=0), 1e-300)))))
             table.append(dict(row, val_rmse=errs, score=score if math.isfinite(score) else None, scale=scale))

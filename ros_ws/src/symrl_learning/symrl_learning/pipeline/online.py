@@ -43,15 +43,10 @@ from symrl_learning.io.learn_config import LearnConfig
 from symrl_learning.io.policy_file import load_policy, policy_to_dict, save_policy
 from symrl_learning.io.populations_file import differing_settings, load_populations, save_populations
 from symrl_learning.pipeline.evaluation import evaluate_starts
-from symrl_learning.pipeline.learn import (
-    LearnError,
-    fit_process_model,
-    model_data,
-    model_search,
-    read_bag,
-    search_value,
-)
-from symrl_learning.pipeline.value_search import reached_on_model, symbolic_score
+from symrl_learning.pipeline.data import model_data, read_bag
+from symrl_learning.pipeline.process_model import fit_process_model, model_search
+from symrl_learning.pipeline.stages import LearnError
+from symrl_learning.pipeline.value_search import reached_on_model, search_value, symbolic_score
 from symrl_learning.sngp.model import SymbolicExpression
 from symrl_plants.specs import spec_of
 
@@ -157,8 +152,9 @@ def relearn(cfg: LearnConfig, base_bags, batch_bags, current_path, out_dir, inde
     if states:
         save_populations(out_dir / POPULATIONS, search, states, {"online_batch": index, "config": cfg.source})
     v_start = current.value if current is not None and settings.warm_start else None
-    table, best, selection, _, _ = search_value(cfg, model, train.xi, executor, v_start)
-    v = SymbolicExpression.from_dict(table[best][3])
+    found = search_value(cfg, model, train.xi, executor, v_start)
+    selection = found.selection
+    v = SymbolicExpression.from_dict(found.selected.value)
     provenance = {"online_batch": index, "batches": [str(b) for b in batch_bags], "base_bags": [str(b) for b in base_bags],
                   "config": cfg.source, "data": info, "seed": cfg.seed}
     model.provenance = provenance
@@ -169,20 +165,20 @@ def relearn(cfg: LearnConfig, base_bags, batch_bags, current_path, out_dir, inde
     candidate = load_policy(path)  # exactly what the policy node will load
     figures = {"batch": index, "candidate": str(path), "candidate_reward": selection["cumulative_reward"],
                "candidate_rmse_held_out": one_step_rmse(candidate.policy.model, held_out), **info,
-               "model_start": model_start, "model_check_starts": len(cfg.selection_outputs),
+               "model_start": model_start, "model_check_starts": len(cfg.selection.initial_outputs),
                "candidate_reached_on_new": reached_on_model(cfg, candidate.policy, model)}
     if current is not None:
         figures.update(current=str(current_path),
                        current_reached_on_new=reached_on_model(cfg, current.policy, model),
-                       current_reward=symbolic_score(current.policy, cfg.selection_outputs, cfg.selection_horizon,
-                                                     plant_model=model),
+                       current_reward=symbolic_score(current.policy, cfg.selection.initial_outputs,
+                                                     cfg.selection.horizon, plant_model=model),
                        current_rmse_held_out=one_step_rmse(current.policy.model, held_out),
                        # A second opinion: both policies on the current model, the one that has so far
                        # described the plant away from the newest data too.
-                       candidate_reward_on_current=symbolic_score(candidate.policy, cfg.selection_outputs,
-                                                                  cfg.selection_horizon, current.policy.model),
-                       current_reward_on_current=symbolic_score(current.policy, cfg.selection_outputs,
-                                                                cfg.selection_horizon, current.policy.model))
+                       candidate_reward_on_current=symbolic_score(candidate.policy, cfg.selection.initial_outputs,
+                                                                  cfg.selection.horizon, current.policy.model),
+                       current_reward_on_current=symbolic_score(current.policy, cfg.selection.initial_outputs,
+                                                                cfg.selection.horizon, current.policy.model))
     figures["relearn_s"] = time.monotonic() - t0
     return figures
 
@@ -289,9 +285,8 @@ def judge_on_plant(cfg: LearnConfig, policy_path, physics: dict) -> dict | None:
     spec = spec_of(cfg.plant)
     if spec is None or spec.model is None:
         return None
-    results, _ = evaluate_starts(spec.simulator(**physics), load_policy(policy_path).policy, cfg.check_states,
-                                 cfg.check_duration_s, cfg.check_tolerance, cfg.check_reach_within_s,
-                                 plant_delay=cfg.input_delay, start_at_rest=cfg.check_start_at_rest)
+    results, _ = evaluate_starts(spec.simulator(**physics), load_policy(policy_path).policy,
+                                 cfg.check.initial_states, cfg.criterion)
     return {"reached": sum(r.reached for r in results), "starts": len(results),
             "median_steady_state_error": float(np.median([r.steady_state_error for r in results]))}
 
@@ -324,4 +319,7 @@ def run_job(job_path) -> None:
 if __name__ == "__main__":
     import sys
 
+    from symrl_learning.report.progress import log_to_stderr
+
+    log_to_stderr("online")
     run_job(sys.argv[1])

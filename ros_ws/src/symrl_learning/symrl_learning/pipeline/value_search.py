@@ -13,10 +13,11 @@ lower run, then the lower iteration).
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import os
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -24,30 +25,16 @@ from symrl_learning.core.policy import GreedyPolicy
 from symrl_learning.core.rollout import rewards_along
 from symrl_learning.core.value_inputs import ValueFunction, ValueInputs
 from symrl_learning.core.vi import controller_returns, return_horizon, transitions, value_iteration
-from symrl_learning.io.learn_config import LearnConfig, SearchSettings
-from symrl_learning.pipeline.evaluation import BASELINES, evaluate_on_model, run_on_model
+from symrl_learning.io.learn_config import LearnConfig
+from symrl_learning.pipeline.evaluation import HeuristicController, evaluate_on_model, run_on_model
+from symrl_learning.pipeline.stages import LearnError, stage_seed
 from symrl_learning.report.progress import progress_bar
 from symrl_learning.sngp.features import normalized_weights
 from symrl_learning.sngp.model import SymbolicExpression
 from symrl_learning.sngp.search import Search
 from symrl_plants.specs import spec_of
 
-
-def sngp_params(s: SearchSettings, names, value_iteration: bool) -> dict:
-    """SNGPRegressor (and Search) parameters of a search section: the process model climbs twice per
-    epoch (the authors' scheme), value iteration once per iteration's generations."""
-    generations = s.generations_per_iteration if value_iteration else s.n_epochs * s.epoch_length
-    return dict(
-        population_size=s.population_size,
-        n_generations=generations,
-        epoch_length=s.generations_per_iteration if value_iteration else s.epoch_length,
-        n_climbs=1 if value_iteration else 2,
-        max_depth=s.max_depth,
-        n_features=s.n_features,
-        function_set=s.functions,
-        max_cancellation=s.max_cancellation,
-        variable_names=list(names),
-    )
+log = logging.getLogger(__name__)
 
 
 def symbolic_score(policy: GreedyPolicy, initial_outputs, horizon: int, plant_model=None) -> float:
@@ -75,7 +62,7 @@ def _rss_mb() -> float:
 def baseline_returns(cfg: LearnConfig, model, xi: np.ndarray) -> np.ndarray:
     """``value.start: baseline``: the discounted return of the plant's baseline controller (the hopper's
     eq. 13) on the model from every row of xi, over as many steps as leave 1 % of the weight out."""
-    controller = BASELINES[spec_of(cfg.plant).baseline].on(cfg.layout)
+    controller = HeuristicController.on(spec_of(cfg.plant).baseline, cfg.layout)
     return controller_returns(model, cfg.layout, cfg.reward.bind(cfg.layout), controller, xi, cfg.value.gamma,
                               return_horizon(cfg.value.gamma))
 
@@ -99,7 +86,7 @@ def _vi_run(job, model, cfg: LearnConfig, xi, v_start=None, start_returns=None):
     s = cfg.value
     tr = transitions(model, lay, xi, cfg.actions, reward)
     inputs = ValueInputs(lay, cfg.reward.angles)  # an angle through its period (value_inputs.py)
-    params = sngp_params(s, inputs.names, True)
+    params = s.sngp_params(inputs.names)
     names = params.pop("variable_names")
     search = Search(**params)  # not SNGPRegressor: a worker without scikit-learn (search.py)
     x = np.ascontiguousarray(inputs(tr.xi), dtype=np.float64)
@@ -122,7 +109,7 @@ def _vi_run(job, model, cfg: LearnConfig, xi, v_start=None, start_returns=None):
     out, rss = [], []
     for j, v, _ in value_iteration(tr, s.gamma, s.n_iterations, fit_next, v_start=v_start):
         policy = greedy_policy(cfg, model, v, reward)
-        out.append((j, symbolic_score(policy, cfg.selection_outputs, cfg.selection_horizon), v.to_dict()))
+        out.append((j, symbolic_score(policy, cfg.selection.initial_outputs, cfg.selection.horizon), v.to_dict()))
         if j:
             rss.append(_rss_mb())
     if not rss:  # no iterations (a baseline's V_0 alone)
@@ -164,23 +151,31 @@ def run_value_iteration(cfg: LearnConfig, model, xi: np.ndarray, executor, seeds
     return results, [figures[r] for r in sorted(figures)]
 
 
-def _by_reward(table, i):
-    """Sort key of row i of a selection table: the higher reward first; ties: the lower run, then iteration."""
-    return -table[i][2], table[i][0], table[i][1]
+@dataclass(frozen=True)
+class Candidate:
+    """A V-function of value iteration, with where it came from and its selection score."""
+
+    run: int
+    iteration: int
+    score: float  # cumulative reward on the model (symbolic_score); -inf: diverged
+    value: dict  # the V-function as its dict (SymbolicExpression.to_dict)
+
+    def by_reward(self):
+        """Sort key: the higher reward first; ties: the lower run, then iteration."""
+        return -self.score, self.run, self.iteration
 
 
-def select(results: dict[int, list]):
-    """The table of every V-function (run, iteration, score, V dict) and the index of the selected one."""
-    table = [(r, j, score, vdict) for r in sorted(results) for (j, score, vdict) in results[r]]
-    best = min(range(len(table)), key=lambda i: _by_reward(table, i))
+def select(results: dict[int, list]) -> tuple[list[Candidate], int]:
+    """The table of every V-function and the index of the selected one."""
+    table = [Candidate(r, j, score, vdict) for r in sorted(results) for (j, score, vdict) in results[r]]
+    best = min(range(len(table)), key=lambda i: table[i].by_reward())
     return table, best
 
 
 def reached_on_model(cfg: LearnConfig, policy, model) -> int:
     """From how many selection starts ``policy`` reaches the reference on ``model`` by the physical check's
     criterion (its duration, tolerance and reach time)."""
-    results = evaluate_on_model(cfg.plant, cfg.ts, model, policy, cfg.selection_outputs, cfg.check_duration_s,
-                                cfg.check_tolerance, cfg.check_reach_within_s)
+    results = evaluate_on_model(cfg.plant, cfg.ts, model, policy, cfg.selection.initial_outputs, cfg.criterion)
     return sum(r.reached for r in results)
 
 
@@ -193,10 +188,84 @@ def check_top(cfg: LearnConfig, model, table, k: int) -> tuple[int, list[tuple[i
     small limit cycle about the reference, or parks just off it; the criterion does (README, "Swing-up")."""
     reward = cfg.reward.bind(cfg.layout)
     inputs = ValueInputs(cfg.layout, cfg.reward.angles)
-    order = sorted((i for i in range(len(table)) if math.isfinite(table[i][2])), key=lambda i: _by_reward(table, i))
+    order = sorted((i for i in range(len(table)) if math.isfinite(table[i].score)), key=lambda i: table[i].by_reward())
     checked = []
     for i in order[:k]:
-        v = ValueFunction(SymbolicExpression.from_dict(table[i][3]), inputs)
+        v = ValueFunction(SymbolicExpression.from_dict(table[i].value), inputs)
         checked.append((i, reached_on_model(cfg, greedy_policy(cfg, model, v, reward), model)))
     best = max(checked, key=lambda c: c[1])[0]  # max keeps the first of equals: the higher reward
     return best, checked
+
+
+@dataclass(frozen=True)
+class ValueSearchResult:
+    """What ``search_value`` gives."""
+
+    table: list[Candidate]  # every V-function (value_search.select)
+    best: int  # the selected one's index in the table
+    selection: dict  # its selection figures (policy.json's ``selection``)
+    rows: np.ndarray  # the mask of the rows value iteration used
+    run_figures: list[dict]  # each run's time and memory (value_search._vi_run)
+
+    @property
+    def selected(self) -> Candidate:
+        return self.table[self.best]
+
+
+def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor, v_start=None) -> ValueSearchResult:
+    """Value iteration on the rows ``xi`` (those in value.domain), every V scored on ``model``;
+    ``v_start``: V_0 of every run (default 0)."""
+    keep = cfg.rows.value_rows(cfg.layout, xi)
+    if keep.sum() < cfg.min_rows:
+        raise LearnError(f"{int(keep.sum())} training rows lie in value.domain {cfg.rows.value_domain}; "
+                         f"at least {cfg.min_rows} needed ({cfg.source})")
+    log.info(f"value iteration on {int(keep.sum())} of {len(keep)} training rows"
+        + (f" (value.domain {cfg.rows.value_domain})" if cfg.rows.value_domain else ""))
+    seeds = [stage_seed(cfg.seed, 100 + r) for r in range(cfg.value.n_runs)]
+    start_returns = None
+    if cfg.value.start == "baseline" and v_start is None:  # (a relearn's warm start keeps the live V)
+        t0 = time.monotonic()
+        start_returns = baseline_returns(cfg, model, xi[keep])
+        log.info(f"value.start baseline: the {spec_of(cfg.plant).baseline} controller's discounted returns on the model "
+            f"from {len(start_returns)} rows in {time.monotonic() - t0:.1f} s (from {start_returns.min():.4g} to "
+            f"{start_returns.max():.4g}); each run fits its V_0 to them")
+    results, vi_figures = run_value_iteration(cfg, model, xi[keep], executor, seeds, v_start, start_returns)
+    table, best = select(results)
+    if not math.isfinite(table[best].score):
+        raise LearnError("every V-function diverged on the symbolic model; no policy to select")
+    checked = None
+    if cfg.selection.check_top:
+        best, checked = check_top(cfg, model, table, cfg.selection.check_top)
+        log.info(f"selection.check_top: starts reached on the model (of {len(cfg.selection.initial_outputs)}) by the "
+            f"{len(checked)} best V-functions by reward: {' '.join(str(n) for _, n in checked)}; selected "
+            f"number {[i for i, _ in checked].index(best) + 1}")
+    chosen = table[best]
+    if chosen.value.get("kind") == "zero":  # (a warm start's V_0 is the V it started from: a fair candidate)
+        raise LearnError("the best V-function is V_0 = 0; value iteration found nothing better")
+    horizon = cfg.selection.horizon
+    selection = {
+        "cumulative_reward": chosen.score,
+        "median_reward": float(np.median([c.score for c in table])),
+        "run": chosen.run,
+        "iteration": chosen.iteration,
+        "n_value_functions": len(table),
+        "horizon_steps": horizon,
+        "definition": (f"Cumulative reward: the undiscounted sum of rho over {horizon} steps of the greedy "
+                       f"policy on the symbolic model, from each of {len(cfg.selection.initial_outputs)} starts at "
+                       "rest, averaged over the starts."),
+    }
+    if start_returns is not None:
+        baseline = spec_of(cfg.plant).baseline
+        selection["value_start"] = {"baseline": baseline, "rows": len(start_returns),
+                                    "steps": return_horizon(cfg.value.gamma),
+                                    "generations": cfg.value.start_generations}
+        selection["definition"] += (f" Each run's V_0 is fitted to the {baseline} controller's "
+                                    "discounted returns on the model and is a candidate itself.")
+    if checked is not None:
+        selection["check_top"] = [{"run": table[i].run, "iteration": table[i].iteration,
+                                   "cumulative_reward": table[i].score, "starts_reached_on_model": n}
+                                  for i, n in checked]
+        selection["definition"] += (f" Of the {len(checked)} best by it, the one reaching the most starts on the "
+                                    f"model ({cfg.criterion.describe()}) "
+                                    "is selected; ties: the higher reward.")
+    return ValueSearchResult(table, best, selection, keep, vi_figures)

@@ -26,6 +26,8 @@ from functools import cached_property
 
 import numpy as np
 
+from symrl_common.numbers import is_finite_number
+
 from . import kernels
 from .expression import ExpressionError, Node, evaluate, parse, size, to_sympy, to_text
 from .features import normalized_weights
@@ -44,13 +46,9 @@ class ModelDictError(ValueError):
 def _finite_float(value, field: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ModelDictError(field, f"must be a number, got {type(value).__name__}")
-    try:
-        out = float(value)
-    except OverflowError:  # an int no double holds
-        out = math.inf
-    if not math.isfinite(out):
-        raise ModelDictError(field, f"must be finite, got {value!r}")
-    return out
+    if not is_finite_number(value):
+        raise ModelDictError(field, f"must be finite, got {value!r:.40}")
+    return float(value)
 
 
 @dataclass(frozen=True)

@@ -22,11 +22,12 @@ mutation is undone exactly (structure, depths, cached outputs, dirty flags).
 
 from __future__ import annotations
 
-import math
 import random
 from dataclasses import dataclass
 
 import numpy as np
+
+from symrl_common.numbers import is_finite_number
 
 from .expression import Call, Const, Node, Var
 from .functions import LIMIT, Function, resolve_function_set
@@ -549,14 +550,7 @@ def _check_numbers(field: str, values, n: int, positive: bool = False) -> None:
         got = f"{len(values)}" if isinstance(values, list) else type(values).__name__
         raise ValueError(f"{field}: {n} numbers expected, got {got}")
     for v in values:
-        if not (_is_finite(v) and (not positive or v > 0)):
+        if not (is_finite_number(v) and (not positive or v > 0)):
             raise ValueError(f"{field}: {v!r:.40} is not a finite{' positive' if positive else ''} number")
 
 
-def _is_finite(v) -> bool:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        return False
-    try:
-        return math.isfinite(float(v))
-    except OverflowError:  # a JSON integer beyond any float
-        return False

@@ -80,9 +80,22 @@ def select_best(val_rmse) -> int:
     return int(np.argmin(v))
 
 
-def _one_run(job, search, names, X_train, y_train, X_val, y_val, w_train, w_val, keep_state, trace):
-    """(index, model, validation RMSE, seconds, trace, CPU seconds, (generations, epochs), the state's
-    structure or None). ``job``: (index, seed) or (index, seed, structure of a state to continue)."""
+@dataclass(frozen=True)
+class OneRun:
+    """What one run's worker sends back."""
+
+    index: int
+    model: object  # the run's SymbolicExpression
+    val_rmse: float
+    seconds: float  # wall
+    trace: list  # (seconds so far, validation RMSE) after every epoch, if traced
+    cpu_seconds: float
+    progress: tuple[int, int]  # (generations, epochs) done
+    structure: list | None  # the final state's structure (``keep_state``), else None
+
+
+def _one_run(job, search, names, X_train, y_train, X_val, y_val, w_train, w_val, keep_state, trace) -> OneRun:
+    """One run. ``job``: (index, seed) or (index, seed, structure of a state to continue)."""
     index, seed, start = (*job, None)[:3]
     t0, c0 = time.perf_counter(), time.process_time()
     state = SearchState.from_structure(start, X_train) if start is not None else None
@@ -95,8 +108,8 @@ def _one_run(job, search, names, X_train, y_train, X_val, y_val, w_train, w_val,
 
     state, model = search.fit(X_train, y_train, w_train, seed, names, state, callback=follow if trace else None)
     val = rmse(model.predict(X_val), y_val, w_val)
-    return (index, model, val, time.perf_counter() - t0, steps, time.process_time() - c0,
-            (state.generations_done, state.epochs_done), state.structure() if keep_state else None)
+    return OneRun(index, model, val, time.perf_counter() - t0, steps, time.process_time() - c0,
+                  (state.generations_done, state.epochs_done), state.structure() if keep_state else None)
 
 
 def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, executor=None, progress=None,
@@ -155,19 +168,20 @@ def fit_runs(X_train, y_train, X_val, y_val, n_runs=30, seed=0, n_jobs=1, execut
             stack.enter_context(executor)
         stack.enter_context(contextlib.closing(runs))  # an error or Ctrl-C here stops the workers too
         for done, res in enumerate(runs, 1):
-            results[res[0]] = res
-            best = min(best, res[2]) if math.isfinite(res[2]) else best
+            results[res.index] = res
+            best = min(best, res.val_rmse) if math.isfinite(res.val_rmse) else best
             if progress is not None:
                 elapsed = time.perf_counter() - t0
                 progress({"done": done, "total": n_runs, "best_val_rmse": best, "elapsed_s": elapsed,
                           "eta_s": elapsed / done * (n_runs - done)})
-    models = [SNGPRegressor(**params, random_state=seed_i).adopt(r[1], seed_i, X_train, y_train, w_train, r[6])
+    models = [SNGPRegressor(**params, random_state=seed_i).adopt(r.model, seed_i, X_train, y_train, w_train,
+                                                                 r.progress)
               for r, seed_i in zip(results, seeds)]
     train = np.array([m.train_rmse_ for m in models], dtype=float)
-    val = np.array([r[2] for r in results], dtype=float)
-    secs = np.array([r[3] for r in results], dtype=float)
+    val = np.array([r.val_rmse for r in results], dtype=float)
+    secs = np.array([r.seconds for r in results], dtype=float)
     return RunsResult(models, seeds, train, val, secs, select_best(val),
                       wall_seconds=time.perf_counter() - t0, n_jobs=min(executor.n_workers, n_runs),
-                      traces=[r[4] for r in results] if trace else [],
-                      cpu_seconds=np.array([r[5] for r in results], dtype=float),
-                      states=[r[7] for r in results] if keep_state else [])
+                      traces=[r.trace for r in results] if trace else [],
+                      cpu_seconds=np.array([r.cpu_seconds for r in results], dtype=float),
+                      states=[r.structure for r in results] if keep_state else [])

@@ -1,4 +1,4 @@
-"""Numbers as the files give them (JSON and YAML alike). No ROS.
+"""Numbers as files and messages give them (JSON and YAML alike): the one finite-number check. No ROS.
 
 JSON and YAML integers have no size limit and Python reads them exactly, but a
 double holds at most about 1.8e308: ``float(10**400)`` raises OverflowError,
