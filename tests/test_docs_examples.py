@@ -1,8 +1,8 @@
 """Every YAML example in the docs loads through the loader of the file it documents.
 
-The docs' examples: fenced ```yaml blocks in README.md, docs/*.md and the
+The docs' examples: fenced ```yaml blocks in README.md, every page under docs/ and the
 packages' READMEs, and the inline examples of the learn config's field table
-(README, "The learn config ... field by field"): every backtick span there that
+(docs/reference/learn-config.md, "The learn config ... field by field"): every backtick span there that
 reads as a YAML mapping or list. A bracketed one (``{outputs: [alpha], ...}``)
 is a whole value of its row's field; the bare ``key: value`` spans of a row
 (``ny: auto``, ``max_lag: 4``) are settings together inside the mapping that
@@ -33,20 +33,23 @@ from symrl_learning.io.yamlfile import load_yaml_text
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "ros_ws/src/symrl_learning/config"
-DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), *sorted(ROOT.glob("ros_ws/src/*/README.md"))]
-TABLE_HEADING = "### The learn config (`symrl.learn/1`), field by field"
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md")), *sorted(ROOT.glob("ros_ws/src/*/README.md"))]
+LEARN_CONFIG_PAGE = ROOT / "docs/reference/learn-config.md"
+OWN_PLANT_PAGE = ROOT / "docs/howto/own-plant.md"
+TABLE_HEADING = "## The learn config (`symrl.learn/1`), field by field"
 
 
 def _fenced_yaml(path):
     """(where, text) of each fenced yaml block of a Markdown file."""
     text = path.read_text(encoding="utf-8")
     for m in re.finditer(r"^```ya?ml[ \t]*\n(.*?)^```", text, flags=re.M | re.S):
-        yield f"{path.name}:{text.count(chr(10), 0, m.start()) + 1}", m.group(1)
+        yield f"{path.relative_to(ROOT)}:{text.count(chr(10), 0, m.start()) + 1}", m.group(1)
 
 
-def _table_examples(readme):
+def _table_examples(page):
     """(where, field, value, whole) of each mapping or list example in the learn config's field table."""
-    lines = readme.read_text(encoding="utf-8").splitlines()
+    lines = page.read_text(encoding="utf-8").splitlines()
+    name = page.relative_to(ROOT)
     start, in_table = lines.index(TABLE_HEADING), False
     for number, line in enumerate(lines[start:], start + 1):
         if in_table and not line.startswith("|"):
@@ -62,11 +65,11 @@ def _table_examples(readme):
             except yaml.YAMLError:
                 continue  # prose in backticks
             if span.lstrip()[:1] in "[{" and isinstance(value, (dict, list)):
-                yield f"README.md:{number}", field, value, True
+                yield f"{name}:{number}", field, value, True
             elif isinstance(value, dict):
                 settings.update(value)
         if settings:
-            yield f"README.md:{number}", field, settings, False
+            yield f"{name}:{number}", field, settings, False
 
 
 def _is_another_format(doc) -> bool:
@@ -120,7 +123,7 @@ def _loads_over_a_context(fields: dict, tmp_path, whole=True) -> None:
     pytest.fail(f"{fields} loads over none of the project's configs:\n" + "\n".join(refusals))
 
 
-TABLE = list(_table_examples(ROOT / "README.md"))
+TABLE = list(_table_examples(LEARN_CONFIG_PAGE))
 BLOCKS = [(where, text) for path in DOCS for where, text in _fenced_yaml(path)]
 
 
@@ -150,3 +153,12 @@ def test_each_fenced_yaml_block_of_the_docs_loads_through_its_loader(tmp_path):
             load_protocol(path)
         else:  # a fragment of a learn config: its top-level fields over a whole one
             _loads_over_a_context(doc, tmp_path)
+
+
+def test_the_docs_pages_hold_their_examples():
+    """The examples moved with the text: the learn config's table, the own-plant template, YAML blocks under docs/."""
+    assert TABLE_HEADING in LEARN_CONFIG_PAGE.read_text(encoding="utf-8").splitlines()
+    assert any(where.startswith("docs/") for where, _ in BLOCKS), "no YAML example under docs/"
+    match = re.search(r"```python\n(# my_pendulum\.py:.*?)```", OWN_PLANT_PAGE.read_text(encoding="utf-8"), re.S)
+    assert match, f"{OWN_PLANT_PAGE.relative_to(ROOT)} lacks the template node (# my_pendulum.py: ...)"
+    compile(match.group(1), "my_pendulum.py", "exec")  # the template is whole Python
