@@ -34,6 +34,8 @@ from symrl_learning.io.excitation_protocol import load_protocol
 from symrl_learning.io.policy_file import load_policy
 from symrl_plants.specs import make_plant
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "ros_ws" / "src" / "symrl_learning" / "config"
 STORY_PRESET, STORY_SEED = "small", 0

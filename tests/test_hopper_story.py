@@ -6,10 +6,10 @@ plant_sim (hopper, lockstep), the excitation node and a recorder make the bag
 the policy node drives plant_sim over ROS in lockstep from the paper's two
 starts (the default state and a ground contact) for 10 s each.
 
-The ``story`` preset goes beyond the paper (README, "Beyond the heuristic").
+The ``story`` preset goes beyond the paper (docs/design/value-iteration.md).
 Its process model is fitted by least squares (degree 3, the foot's floor as a
-clip, ny 2 and nu 2: the contact preset's choices, README "Outputs with a
-bound"), a fit with no search in it, so the model does not depend on the CPU
+clip, ny 2 and nu 2: the contact preset's choices, docs/design/model-learners.md, "Outputs
+with a bound"), a fit with no search in it, so the model does not depend on the CPU
 beyond rounding (y1 1.66e-9, y2 6.69e-8). Its V-functions start from the
 heuristic (``value.start: baseline``): each of 48 runs fits V to eq. (13)'s
 discounted returns on the model, and selection takes the greedy policy that
@@ -21,7 +21,7 @@ collected more than the heuristic from both starts; and before 2026-12-18 it
 used SNGP's model at a small budget, whose foot fit moved 10x with the CPU
 (the policy then hopped from neither start). At the ``story`` preset, on the
 story's bag on an AMD EPYC on 2026-12-20, seeds 0 to 8 all beat the heuristic
-from both starts (README). The outcome is still fixed by the code and the CPU
+from both starts (docs/benchmarks/hopper.md). The outcome is still fixed by the code and the CPU
 (lockstep bag, seeded learner): the V fits are SNGP searches.
 """
 
@@ -38,7 +38,7 @@ from symrl_plants.specs import HOPPER
 
 # The story's fixture records 15000 lockstep samples, learns at the story preset and drives the policy node over
 # ROS: about 3 minutes on a quiet machine; the suite's 300 s per test is too tight for it.
-pytestmark = pytest.mark.timeout(900)
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(900)]
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "ros_ws" / "src" / "symrl_learning" / "config"

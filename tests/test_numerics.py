@@ -9,6 +9,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 PROTOCOL = ROOT / "ros_ws" / "src" / "symrl_learning" / "config" / "protocol_arm.yaml"
 

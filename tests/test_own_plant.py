@@ -1,7 +1,7 @@
-"""Your own plant, as a new user brings it: the README's template node through the whole stack.
+"""Your own plant, as a new user brings it: the template node of docs/howto/own-plant.md through the whole stack.
 
-The plant is the README's "minimal template" (a damped pendulum, not one of
-symrl_plants), taken from the README and run as a process. symrl's own nodes
+The plant is the "minimal template" of docs/howto/own-plant.md (a damped pendulum, not one of
+symrl_plants), taken from that page and run as a process. symrl's own nodes
 do the rest: excitation and recorder (a protocol that gives the plant's Ts and
 actions), learn (a config that gives its Ts and input limits), then
 ``evaluate --engine ros --attach``, which starts the policy node on the running
@@ -21,6 +21,8 @@ import yaml
 from symrl_common.processes import NodeGroup, executable, ros_args
 from symrl_learning.io.bags import read_custom_data, read_measurements
 from symrl_learning.io.yamlfile import load_yaml_text
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 ROOT = Path(__file__).resolve().parents[1]
 STARTS = [[0.0, 0.0], [1.0, 0.0], [-0.5, 0.0], [2.0, 0.0]]
@@ -46,9 +48,9 @@ def config():
 
 
 def template() -> str:
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "howto" / "own-plant.md").read_text()
     match = re.search(r"```python\n(# my_pendulum\.py:.*?)```", text, re.S)
-    assert match, "the README's template node is gone"
+    assert match, "the template node of docs/howto/own-plant.md is gone"
     return match.group(1)
 
 
@@ -82,7 +84,7 @@ def learnt(plant):
         rec = group.start("recorder", [executable("symrl_learning", "recorder"),
                                        *ros_args(output=str(bag), custom_data=["plant=my_pendulum"])])
         # The template plant does not wait for subscribers (plant_sim does): give the recorder's side of
-        # the match time to complete before the protocol's first step, as the README says (under load
+        # the match time to complete before the protocol's first step, as docs/howto/own-plant.md says (under load
         # a bag once began at step 100).
         wait_for_recorder(tmp)
         exc = group.start("excitation", [executable("symrl_learning", "excitation"),

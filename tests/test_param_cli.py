@@ -26,6 +26,8 @@ from symrl_learning.core.policy import decide
 from symrl_learning.core.window import RegressorWindow
 from symrl_learning.io.policy_file import load_policy
 
+pytestmark = pytest.mark.ros
+
 POLICY = Path(__file__).resolve().parents[1] / "ros_ws/src/symrl_learning/test/data/limit_cycle/current.json"
 # Where refine shows: at rest at alpha = 1.0 with 2 V applied the action set's best is 2 V, the
 # refined input about 2.43 V (the pure engine's figures, computed below).

@@ -17,9 +17,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from symrl_learning.io.bags import read_custom_data, read_measurements
 from symrl_learning.io.policy_file import load_policy
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 ROOT = Path(__file__).resolve().parents[1]
 STARTS, CONTROL_S = 4, 6.0

@@ -1,4 +1,4 @@
-"""The README's set-up commands: setup.sh is idempotent, env.sh works in a fresh shell."""
+"""The set-up commands (README, docs/howto/setup.md): setup.sh is idempotent, env.sh works in a fresh shell."""
 
 import os
 import subprocess

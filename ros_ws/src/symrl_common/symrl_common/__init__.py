@@ -7,5 +7,7 @@
 - ``processes``: starting installed nodes as processes and stopping them all (no ROS import);
 - ``launch_files``: reading YAML launch files (``*.launch.yaml``) into node command lines (no rclpy);
 - ``launch_runner``: the ``launch`` command, which runs such a file with a NodeGroup;
-- ``param_cli``: the ``param`` command (list, get, set, describe, dump a running node's parameters).
+- ``param_cli``: the ``param`` command (list, get, set, describe, dump a running node's parameters);
+- ``parameters``: node parameters with descriptors, ranges and a set-callback that applies run-time changes;
+- ``numbers``: numbers as files and messages give them, the one finite-number check (no ROS import).
 """

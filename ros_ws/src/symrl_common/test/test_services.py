@@ -2,11 +2,14 @@
 
 import time
 
+import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from symrl_msgs.srv import Reset
 
 from symrl_common.services import PatientCall
+
+pytestmark = pytest.mark.ros
 
 
 class Server(Node):

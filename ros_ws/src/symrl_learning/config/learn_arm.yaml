@@ -40,7 +40,7 @@ physical_check:              # the selected policy on the physical model (pure P
   duration_s: 10.0           # reach within 5 s and stay: judged over 10 s
   tolerance: 0.1
 presets:
-  demo:                      # the README's default: about 2 minutes on 2 cores; 16/16 starts for 6 of 6 seeds
+  demo:                      # the default (README): about 2 minutes on 2 cores; 16/16 starts in 10 of 10 seeds (0-9, docs/benchmarks/pipeline.md)
     model: {n_runs: 8}
     value: {n_runs: 8, n_iterations: 100}
   small:                     # the CI's arm story: about 15 s of learning on 2 cores (figures: tests/test_arm_story.py)

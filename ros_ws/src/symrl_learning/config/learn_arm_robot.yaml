@@ -1,4 +1,4 @@
-# The arm behind a ros2_control robot (scripts/robot.py; README "Your robot on ros2_control"): 30 s of
+# The arm behind a ros2_control robot (scripts/robot.py; docs/howto/ros2-control.md): 30 s of
 # protocol_arm_robot.yaml through joint_bridge, no resets, to pi/4. The settings are learn_pendulum.yaml's
 # (the rig's task: the same actions, Ts and reward) but for the plant, the angle and the input delay:
 # - angles: [alpha]: without resets the arm turns over the top again and again under random inputs

@@ -39,7 +39,7 @@ selection:
   horizon: 100
   # Of the 20 best V-functions by reward, select the one whose policy reaches the most of these starts on
   # the model by the physical check's criterion (within 10 s, then within 0.1 rad): a policy that circles
-  # the upright just wider than the tolerance, or parks off it, loses little reward (README, "Swing-up").
+  # the upright just wider than the tolerance, or parks off it, loses little reward (docs/design/swing-up.md).
   check_top: 20
 physical_check:
   initial_states: [[0.392699081698724, 0.0], [0.785398163397448, 0.0], [1.178097245096172, 0.0], [1.570796326794897, 0.0], [1.963495408493621, 0.0], [2.356194490192345, 0.0], [2.748893571891069, 0.0], [3.534291735288517, 0.0], [3.926990816987241, 0.0], [4.319689898685965, 0.0], [4.71238898038469, 0.0], [5.105088062083414, 0.0], [5.497787143782138, 0.0], [5.890486225480862, 0.0], [0.0, 0.0], [3.141592653589793, 0.0]]
@@ -51,7 +51,7 @@ presets:
   demo:
     model: {n_runs: 8}
     # 16 value-iteration runs: with 8 (2026-12-20), seed 0's best V that reached every start returned 1.26x
-    # the optimum; with 16, 1.07x (README, "Swing-up").
+    # the optimum; with 16, 1.07x (docs/design/swing-up.md).
     value: {n_runs: 16, n_iterations: 100}
   small:
     model: {n_epochs: 10, n_runs: 4}

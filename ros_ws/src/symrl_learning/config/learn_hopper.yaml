@@ -34,17 +34,17 @@ physical_check:              # keeps hopping for 10 s on the physical model
   initial_states: [[1.2, 0.0, 0.2, 0.0], [1.0, 0.0, 0.0, 0.0]]
   duration_s: 10.0
 presets:
-  small:                     # the paper's learners on a small budget: about 1.5 minutes on 2 cores; its foot model depends on the CPU (README)
+  small:                     # the paper's learners on a small budget: about 1.5 minutes on 2 cores; its foot model depends on the CPU (docs/benchmarks/conditioning.md)
     model: {n_runs: 4}
     value: {n_runs: 8, n_iterations: 30}
-  contact:                   # beyond the paper (README, "Outputs with a bound"): lags from the data, the foot's floor
+  contact:                   # beyond the paper (docs/design/model-learners.md): lags from the data, the foot's floor
     layout: {ny: auto, nu: auto, max_lag: 3}
     model: {bounds: {y2: [0.0, null]}, degree: 3, n_runs: 8}
     value: {n_runs: 8, n_iterations: 30}
   story:                     # the CI's hopper story (tests/test_hopper_story.py), beyond the paper: about 1.5 minutes on 2 cores
     layout: {ny: 2, nu: 2}   # the lags the contact preset's screen chooses
     model: {method: least_squares, bounds: {y2: [0.0, null]}, degree: 3}   # least squares, no search: the same model on any CPU, up to rounding
-    value: {start: baseline, n_runs: 48, n_iterations: 0}   # each run's V: fitted to eq. (13)'s returns (README, "Beyond the heuristic")
+    value: {start: baseline, n_runs: 48, n_iterations: 0}   # each run's V: fitted to eq. (13)'s returns (docs/design/value-iteration.md)
     selection: {initial_outputs: [[1.2, 0.2], [1.0, 0.0]], horizon: 5000}   # both of the paper's starts, over the judge's 10 s
   tiny:
     model: {population_size: 100, n_epochs: 2, epoch_length: 100, n_runs: 2}

@@ -3,7 +3,7 @@
 # more mass and 20 % more Coulomb friction, so 3 V (0.0169 N m) is further still from lifting it straight
 # up (m g l = 0.026 N m). The settings are learn_arm_swingup.yaml's but for the plant, the input delay,
 # the physical check (the rig has no simulation model; scripts/rig.py judges its live runs by the same
-# criterion: within 10 s, and stay within 0.1 rad), selection.check_top (the rig's figures in the README were
+# criterion: within 10 s, and stay within 0.1 rad), selection.check_top (the rig's figures in docs/benchmarks/swingup.md were
 # measured without it, 18 of 18 starts in three seeds after three online batches, whose relearns have the
 # acceptance rule's starts check) and the presets.
 format: symrl.learn/1
@@ -47,7 +47,7 @@ selection:
 presets:
   demo:                      # the model of learn_pendulum.yaml's demo (least squares on the columns, sin and
     # cos) with the Coulomb friction term; value iteration 8 x 100 (learn_arm_swingup.yaml's demo has 16
-    # runs since 2026-12-20; the rig's figures in the README were measured with these 8)
+    # runs since 2026-12-20; the rig's figures in docs/benchmarks/swingup.md were measured with these 8)
     model: {method: least_squares, degree: 1, functions: [sin, cos], features: ["sign(alpha[k] - alpha[k-1])"]}
     value: {n_runs: 8, n_iterations: 100}
   small:

@@ -8,6 +8,8 @@ import pytest
 from symrl_common.processes import NodeGroup, executable, ros_args
 from symrl_learning.nodes.evaluator import ATTEMPTS, Evaluator
 
+pytestmark = pytest.mark.ros
+
 N_STEPS = 20  # 1 s of the arm in real time
 START = [0.5, 0.0]
 

@@ -20,6 +20,8 @@ import yaml
 from symrl_learning.io.yamlfile import load_yaml_text
 from symrl_learning.parallel.executor import worker_environment
 
+pytestmark = pytest.mark.slow
+
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 ARTIFACTS = ("model.json", "policy.json", "value_functions.jsonl")
 DASK = shutil.which("dask") or str(Path(sys.executable).with_name("dask"))
@@ -64,7 +66,7 @@ class Cluster:
         self.logs = tmp
         self.scheduler = self._start("scheduler", [DASK, "scheduler", "--host", "127.0.0.1", "--port", port,
                                                    "--no-dashboard", "--no-show"])
-        # Started as the README says: with the settings --scheduler local:N gives its workers.
+        # Started as docs/howto/dask-cluster.md says: with the settings --scheduler local:N gives its workers.
         self.workers = [self._start(f"worker{i}", [DASK, "worker", self.address, "--nthreads", "1", "--no-nanny",
                                                    "--no-dashboard", "--name", f"w{i}"], worker_environment())
                         for i in range(n_workers)]

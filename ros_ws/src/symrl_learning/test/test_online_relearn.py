@@ -22,6 +22,8 @@ from symrl_learning.pipeline.online import (
 )
 from symrl_learning.report.summary import online_table
 
+pytestmark = pytest.mark.slow
+
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 TINY_EPOCHS = 2  # learn_arm.yaml, preset tiny: model n_epochs
 

@@ -28,6 +28,8 @@ from symrl_msgs.msg import Measurement
 from symrl_learning.io import bags as bag_io
 from symrl_plants.specs import make_plant
 
+pytestmark = pytest.mark.ros
+
 DEEP_RELIABLE = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE
 )

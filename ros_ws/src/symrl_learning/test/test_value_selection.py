@@ -31,3 +31,15 @@ def test_check_top_selects_the_v_that_reaches_the_starts_over_the_one_with_more_
     (i0, n0), (i1, n1) = checked
     assert (i0, i1) == (0, 1) and n0 <= 2 and n1 >= 14  # measured: 0 and 16 of 16
     assert check_top(cfg, model, table, 1) == (0, [(0, n0)])  # only the best by reward checked: it stays
+
+
+def test_check_top_passes_over_v0_zero_among_the_best_by_reward():
+    """V_0 = 0 has no expression; among the k best by reward it is passed over, not a crash after value iteration
+    (a run's first candidate scored higher than its iterations on a tiny budget)."""
+    cfg = load_config(HERE.parent / "config" / "learn_arm.yaml", "small")
+    candidate = load_policy(DATA / "candidate.json").policy
+    value = json.loads((DATA / "current.json").read_text())["value"]
+    table = [Candidate(0, 0, 1.0, {"kind": "zero"}),
+             Candidate(0, 1, symbolic_score(candidate, cfg.selection.initial_outputs, cfg.selection.horizon), value)]
+    best, checked = check_top(cfg, candidate.model, table, 2)
+    assert best == 1 and [i for i, _ in checked] == [1]

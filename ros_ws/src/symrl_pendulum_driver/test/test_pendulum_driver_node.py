@@ -25,6 +25,8 @@ from symrl_msgs.srv import Reset
 from symrl_common.processes import executable
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 
+pytestmark = pytest.mark.ros
+
 TS = 0.05
 
 

@@ -17,6 +17,8 @@ from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 from symrl_plants.plant_sim import PlantSim
 from symrl_plants.specs import make_plant, spec_of
 
+pytestmark = pytest.mark.ros
+
 
 class Controller(Node):
     """Answers each Measurement with the next input of a fixed sequence."""

@@ -25,6 +25,8 @@ from symrl_msgs.srv import Reset
 from symrl_common.processes import NodeGroup, executable, ros_args
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_ALL_QOS
 
+pytestmark = pytest.mark.ros
+
 TS = 0.05
 COMMANDS = "/effort_controller/commands"
 ALL = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)

@@ -12,6 +12,13 @@ starts; and the physical check (plants with a simulation model only).
 Every field is checked here, before any work starts: a missing or malformed
 field, or one this format does not have (a typo), is a ConfigError naming the
 file and the field. Every preset is checked too, whether it is used or not.
+
+The result is a ``LearnConfig`` of nested frozen records, one per section of
+the file: ``model`` (ModelSearch), ``value`` (ValueSearch), ``selection``
+(Selection), ``physical_check`` (PhysicalCheck, whose Criterion judges every
+closed loop of the config: ``cfg.criterion``) and the row rules of ``model``
+and ``value`` (RowRules, ``cfg.rows``). docs/reference/learn-config.md lists
+the fields.
 """
 
 from __future__ import annotations
@@ -51,14 +58,20 @@ def _sngp_params(s, generations: int, epoch_length: int, n_climbs: int, names) -
 
 
 @dataclass(frozen=True)
-class ModelSearch:
-    """Section ``model``: the process model's learner and its settings, and the clip of its outputs."""
+class SngpSettings:
+    """What the ``model`` and the ``value`` sections' SNGP searches share."""
 
     functions: tuple[str, ...]
     population_size: int
     max_depth: int
     n_features: int
     n_runs: int
+
+
+@dataclass(frozen=True)
+class ModelSearch(SngpSettings):
+    """Section ``model``: the process model's learner and its settings, and the clip of its outputs."""
+
     n_epochs: int = 1  # SNGP: epochs x epoch_length generations
     epoch_length: int = 1000
     method: str = "sngp"  # the learner (learners/__init__.py)
@@ -75,14 +88,9 @@ class ModelSearch:
 
 
 @dataclass(frozen=True)
-class ValueSearch:
+class ValueSearch(SngpSettings):
     """Section ``value``: symbolic value iteration's SNGP settings, its V_0 and its discount."""
 
-    functions: tuple[str, ...]
-    population_size: int
-    max_depth: int
-    n_features: int
-    n_runs: int
     generations_per_iteration: int
     n_iterations: int
     gamma: float
@@ -438,13 +446,9 @@ def _plant_facts(top: _Section, plant: str):
     return spec, ts, (lo, hi)
 
 
-def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
-    top = _Section(doc, source)
-    if top.raw("format", None) != FORMAT:
-        raise ConfigError(f"{source}: field 'format' must be {FORMAT!r}, got {doc.get('format')!r}")
-    top.raw("presets", None)  # checked by parse_config
-    plant = str(top.raw("plant"))
-    spec, ts, limits = _plant_facts(top, plant)
+def _layout(top: _Section, spec, plant: str):
+    """(the layout, its lag search or None, the periodic outputs)."""
+    source = top.where
     layout_doc, lag_search = _lag_search(top.raw("layout"), f"{source}.layout")
     try:
         layout = NarxLayout.from_dict(layout_doc)
@@ -456,15 +460,25 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
     if spec is not None and not set(angles) <= set(spec.angles):
         raise ConfigError(f"{source}.angles: {sorted(set(angles) - set(spec.angles))} are not angles of the "
                           f"{plant} (symrl_plants.specs: {list(spec.angles)})")
+    return layout, lag_search, tuple(angles)
+
+
+def _reward(top: _Section, layout: NarxLayout, angles: tuple[str, ...]) -> QuadraticReward:
+    source = top.where
     try:
         reward = parse_reward(top.raw("reward"), f"{source}.reward")
-        if reward.angles and tuple(reward.angles) != tuple(angles):
+        if reward.angles and tuple(reward.angles) != angles:
             raise RewardError(f"{source}.reward.angles: declare periodic outputs once, in {source}.angles")
         if angles:
-            reward = QuadraticReward(reward.terms, reward.on, tuple(angles))
+            reward = QuadraticReward(reward.terms, reward.on, angles)
         reward.bind(layout, f"{source}.reward")
     except RewardError as err:
         raise ConfigError(str(err)) from None
+    return reward
+
+
+def _actions(top: _Section, limits) -> tuple[float, ...]:
+    source = top.where
     actions = top.raw("actions")
     try:
         actions = tuple(float(a) for a in actions)
@@ -475,58 +489,69 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
     outside = [a for a in actions if not limits[0] <= a <= limits[1]]
     if outside:
         raise ConfigError(f"{source}.actions: {outside} lie outside the input limits [{limits[0]}, {limits[1]}]")
-    split = top.section("split", {})
-    sel = top.section("selection")
-    model = top.section("model")
-    value = top.section("value")
+    return actions
+
+
+def _selection(sec: _Section, layout: NarxLayout) -> Selection:
+    out = Selection(initial_outputs=sec.vectors("initial_outputs", len(layout.outputs)),
+                    horizon=sec.int("horizon", 1), check_top=sec.int("check_top", 0, default=0))
+    if not out.initial_outputs:
+        raise ConfigError(f"{sec.where}.initial_outputs: needs at least one start")
+    return out
+
+
+def _physical_check(sec: _Section, spec, plant: str, input_delay: int) -> PhysicalCheck:
+    """The section's starts (only for a plant with a simulation model) and its criterion (defaults without
+    the section: ``selection.check_top`` judges by it on the model)."""
+    if sec.doc and (spec is None or spec.model is None):
+        raise ConfigError(f"{sec.where}: the plant {plant!r} has no simulation model in "
+                          "symrl_plants, so there is nothing to check on; remove the section")
+    states = sec.vectors("initial_states", len(spec.simulator().state_names), default=()) if sec.doc else ()
+    criterion = Criterion(duration_s=sec.float("duration_s", 0.0, 3600.0, default=5.0, open_lo=True),
+                          tolerance=sec.float("tolerance", 0.0, math.inf, default=0.1, open_lo=True),
+                          reach_within_s=sec.float("reach_within_s", 0.0, 3600.0, default=5.0, open_lo=True),
+                          start_at_rest=sec.bool("start_at_rest", default=False), input_delay=input_delay)
+    return PhysicalCheck(states, criterion)
+
+
+def _rows(model: _Section, value: _Section, layout: NarxLayout) -> RowRules:
+    return RowRules(model_domain=_domain(model.section("domain", {}), layout),
+                    max_step=_bounds(model.section("max_step", {}), layout),
+                    skip_after_reset=model.int("skip_after_reset", 0, default=0),
+                    value_domain=_domain(value.section("domain", {}), layout))
+
+
+def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
+    top = _Section(doc, source)
+    if top.raw("format", None) != FORMAT:
+        raise ConfigError(f"{source}: field 'format' must be {FORMAT!r}, got {doc.get('format')!r}")
+    top.raw("presets", None)  # checked by parse_config
+    plant = str(top.raw("plant"))
+    spec, ts, limits = _plant_facts(top, plant)
+    layout, lag_search, angles = _layout(top, spec, plant)
+    reward = _reward(top, layout, angles)
+    actions = _actions(top, limits)
+    split, sel, model, value = (top.section(k, d) for k, d in
+                                (("split", {}), ("selection", _MISSING), ("model", _MISSING), ("value", _MISSING)))
     value_settings = _value_search(value)
     if value_settings.start == "baseline" and (spec is None or spec.baseline is None):
         raise ConfigError(f"{source}.value.start: baseline needs a plant with a baseline controller "
                           f"(symrl_plants.specs: baseline); the {plant} has none")
     check = top.section("physical_check", {})
-    if check.doc and (spec is None or spec.model is None):
-        raise ConfigError(f"{source}.physical_check: the plant {plant!r} has no simulation model in "
-                          "symrl_plants, so there is nothing to check on; remove the section")
-    n_states = len(spec.simulator().state_names) if check.doc else 0
     subsample = top.raw("subsample", None)
     input_delay = top.int("input_delay", 0, default=0)
     cfg = LearnConfig(
-        source=source,
-        name=str(top.raw("name")),
-        plant=plant,
-        ts=ts,
-        input_limits=limits,
-        topic=str(top.raw("topic", "/measurement")),
-        layout=layout,
-        input_delay=input_delay,
+        source=source, name=str(top.raw("name")), plant=plant, ts=ts, input_limits=limits,
+        topic=str(top.raw("topic", "/measurement")), layout=layout, input_delay=input_delay,
         min_rows=top.int("min_rows", 1, default=100),
         train_fraction=split.float("train_fraction", 0.05, 0.95, default=2 / 3),
         split_seed=split.int("seed", 0, default=0),
         subsample=None if subsample is None else top.int("subsample", 10),
         seed=top.int("seed", 0, default=0),
-        model=_model_search(model, layout),
-        value=value_settings,
-        actions=actions,
-        reward=reward,
-        selection=Selection(initial_outputs=sel.vectors("initial_outputs", len(layout.outputs)),
-                            horizon=sel.int("horizon", 1), check_top=sel.int("check_top", 0, default=0)),
-        check=PhysicalCheck(
-            initial_states=check.vectors("initial_states", n_states, default=()) if check.doc else (),
-            criterion=Criterion(duration_s=check.float("duration_s", 0.0, 3600.0, default=5.0, open_lo=True),
-                                tolerance=check.float("tolerance", 0.0, math.inf, default=0.1, open_lo=True),
-                                reach_within_s=check.float("reach_within_s", 0.0, 3600.0, default=5.0, open_lo=True),
-                                start_at_rest=check.bool("start_at_rest", default=False),
-                                input_delay=input_delay)),
-        rows=RowRules(model_domain=_domain(model.section("domain", {}), layout),
-                      max_step=_bounds(model.section("max_step", {}), layout),
-                      skip_after_reset=model.int("skip_after_reset", 0, default=0),
-                      value_domain=_domain(value.section("domain", {}), layout)),
-        angles=tuple(angles),
-        preset=preset,
-        lag_search=lag_search,
+        model=_model_search(model, layout), value=value_settings, actions=actions, reward=reward,
+        selection=_selection(sel, layout), check=_physical_check(check, spec, plant, input_delay),
+        rows=_rows(model, value, layout), angles=angles, preset=preset, lag_search=lag_search,
     )
-    if not cfg.selection.initial_outputs:
-        raise ConfigError(f"{source}.selection.initial_outputs: needs at least one start")
     for sec in (top, split, sel, model, value, check):
         sec.done()
     return cfg

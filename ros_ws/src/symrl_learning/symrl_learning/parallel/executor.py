@@ -117,7 +117,7 @@ class ExecutorError(RuntimeError):
 # nanny's other variables (one BLAS thread per worker) stay.
 #
 # These settings change no result; they go to LocalCluster's workers (local:N); workers started by hand
-# take them as DASK_* environment variables (worker_environment(); README, "Learning on a Dask cluster").
+# take them as DASK_* environment variables (worker_environment(); docs/howto/dask-cluster.md).
 NANNY_ENVIRON = "distributed.nanny.pre-spawn-environ"
 WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,

@@ -122,6 +122,6 @@ def evaluate_on_model(plant_name: str, ts: float, model, policy: GreedyPolicy, s
                       criterion: Criterion) -> list[StartResult]:
     """``criterion`` (``judge``) on a symbolic ``model`` of the plant, from starts at rest (``run_on_model``).
     It needs no simulator, so it serves a rig too; unlike the selection reward, it sees a limit cycle just
-    wider than the tolerance (README, "Learning while controlling")."""
+    wider than the tolerance (docs/design/online-learning.md)."""
     run = run_on_model(policy, model, starts, criterion.steps(ts), ts, plant_name)
     return judge(ModelPlant(policy.layout, model, ts, plant_name), policy, starts, run, criterion)

@@ -58,15 +58,9 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None, lag_t
             return learn(bags, cfg, out, executor=executor, lag_table=lag_table)
     t_start = time.monotonic()
     out = Path(out)
-    if out.exists():
-        raise LearnError(f"{out} exists; choose another --out or remove it")
-    partial = out.with_name(out.name + ".partial")
-    if partial.exists():
-        shutil.rmtree(partial)  # a previous interrupted run: start over
-    partial.mkdir(parents=True)
-
+    partial = _fresh_partial(out)
     loaded_data = load_data(bags, cfg, partial)
-    data, data_info, excluded, cfg = loaded_data.data, loaded_data.info, loaded_data.excluded, loaded_data.cfg
+    data, cfg = loaded_data.data, loaded_data.cfg
     lag_table = loaded_data.lag_table if loaded_data.lag_table is not None else lag_table
     train_rows, val_rows = data.split_rows(cfg.train_fraction, cfg.split_seed)
     train, val = data.subset(train_rows), data.subset(val_rows)
@@ -75,7 +69,7 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None, lag_t
     model, model_seconds, _ = fit_process_model(cfg, train, val, executor)
     # Free runs step through consecutive rows: those of the data before subsampling.
     multistep = multistep_errors(cfg, model, loaded_data.full, loaded_data.picked[val_rows])
-    provenance = {"bags": data_info, "config": cfg.source, "preset": cfg.preset, "seed": cfg.seed,
+    provenance = {"bags": loaded_data.info, "config": cfg.source, "preset": cfg.preset, "seed": cfg.seed,
                   "model_method": cfg.model.method, "multistep": multistep, "code_version": code_version()}
     if lag_table is not None:
         provenance["lag_screen"] = lag_table
@@ -83,34 +77,17 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None, lag_t
     save_model(partial / "model.json", model)
 
     found = search_value(cfg, model, train.xi, executor)
-    table, chosen, selection = found.table, found.selected, found.selection
-    rewards = np.array([c.score for c in table])
-    doc = policy_to_dict(cfg.plant, cfg.ts, model, SymbolicExpression.from_dict(chosen.value), cfg.actions,
-                         cfg.value.gamma, cfg.reward, selection, provenance, cfg.input_delay, cfg.input_limits)
-    save_policy(partial / "policy.json", doc)
-    loaded = policy_from_dict(doc, str(partial / "policy.json"))
-    # Every V-function, one JSON line each (run, iteration, reward, expression).
-    lines = [json.dumps({"run": c.run, "iteration": c.iteration,
-                         "cumulative_reward": c.score if math.isfinite(c.score) else None, "value": c.value}) + "\n"
-             for c in table]
-    write_text_atomic(partial / "value_functions.jsonl", "".join(lines))
-    log.info(f"selected V: run {chosen.run}, iteration {chosen.iteration}, cumulative reward {chosen.score:.4g} "
-        f"(median {selection['median_reward']:.4g} over {len(table)} V-functions)")
-
+    loaded = _write_policy(partial, cfg, model, found, provenance)
     summary = {
         "name": cfg.name, "plant": cfg.plant, "preset": cfg.preset, "jobs": executor.n_workers,
-        "data": {"rows": len(data), "train": len(train), "validation": len(val), "bags": data_info,
-                 "excluded_rows": excluded},
+        "data": {"rows": len(data), "train": len(train), "validation": len(val), "bags": loaded_data.info,
+                 "excluded_rows": loaded_data.excluded},
         "layout": cfg.layout.to_dict(),
         "lag_screen": lag_table,
-        "model": {o: {"best_val_rmse": m["val_rmse"], "median_val_rmse": float(np.median(m["run_rmses"])),
-                      "runs": len(m["run_rmses"]), "run_rmses": m["run_rmses"],
-                      "expression": model.models[o].text(), "readable": m.get("readable"),
-                      "terms": len(model.models[o].features), "complexity": model.models[o].complexity}
-                  for o, m in model.metrics.items()},
+        "model": _model_summary(model),
         "model_method": cfg.model.method,
         "multistep": multistep,
-        "selection": selection,
+        "selection": found.selection,
         "value_iteration_rows": int(found.rows.sum()),
         # Where the time and memory go (not in the artifacts: these differ from run to run).
         "runs": {"model_run_s": model_seconds, "value_iteration_runs": found.run_figures},
@@ -119,7 +96,42 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None, lag_t
     (partial / "report").mkdir(exist_ok=True)
     summary["physical_check"] = physical_check(cfg, loaded, partial / "report")
     summary["wall_time_s"] = time.monotonic() - t_start
-    write_report(partial, cfg, summary, rewards, model, loaded)
+    write_report(partial, cfg, summary, np.array([c.score for c in found.table]), model, loaded)
     os.replace(partial, out)
     log.info(f"done in {fmt_duration(summary['wall_time_s'])}: {out}/model.json, {out}/policy.json, {out}/report/")
     return summary
+
+
+def _fresh_partial(out: Path) -> Path:
+    """OUT.partial, empty: everything is written there and renamed to OUT at the end."""
+    if out.exists():
+        raise LearnError(f"{out} exists; choose another --out or remove it")
+    partial = out.with_name(out.name + ".partial")
+    if partial.exists():
+        shutil.rmtree(partial)  # a previous interrupted run: start over
+    partial.mkdir(parents=True)
+    return partial
+
+
+def _write_policy(partial: Path, cfg: LearnConfig, model, found, provenance: dict):
+    """policy.json of the selected V and value_functions.jsonl of every V; the policy as loaded back."""
+    chosen, selection = found.selected, found.selection
+    doc = policy_to_dict(cfg.plant, cfg.ts, model, SymbolicExpression.from_dict(chosen.value), cfg.actions,
+                         cfg.value.gamma, cfg.reward, selection, provenance, cfg.input_delay, cfg.input_limits)
+    save_policy(partial / "policy.json", doc)
+    # Every V-function, one JSON line each (run, iteration, reward, expression).
+    lines = [json.dumps({"run": c.run, "iteration": c.iteration,
+                         "cumulative_reward": c.score if math.isfinite(c.score) else None, "value": c.value}) + "\n"
+             for c in found.table]
+    write_text_atomic(partial / "value_functions.jsonl", "".join(lines))
+    log.info(f"selected V: run {chosen.run}, iteration {chosen.iteration}, cumulative reward {chosen.score:.4g} "
+             f"(median {selection['median_reward']:.4g} over {len(found.table)} V-functions)")
+    return policy_from_dict(doc, str(partial / "policy.json"))
+
+
+def _model_summary(model) -> dict:
+    return {o: {"best_val_rmse": m["val_rmse"], "median_val_rmse": float(np.median(m["run_rmses"])),
+                "runs": len(m["run_rmses"]), "run_rmses": m["run_rmses"],
+                "expression": model.models[o].text(), "readable": m.get("readable"),
+                "terms": len(model.models[o].features), "complexity": model.models[o].complexity}
+            for o, m in model.metrics.items()}

@@ -64,7 +64,7 @@ class OnlineSettings:
     # 20: one batch of 101 samples weighs about as much as the arm's 1900-sample base recording. At 4 the base
     # held the model near the nominal arm and, on an arm with 20 % less mass, no candidate reached more than 1 of
     # 16 starts within 606 samples; at 20, 16/16 at 101-202 samples on both the lighter and the heavier arm
-    # (README, "Learning while controlling").
+    # (docs/design/online-learning.md).
     recent_weight: float = 20.0
     window_batches: int = 3
     warm_start: bool = True  # value iteration starts from the current policy's V (else from 0)
@@ -226,7 +226,7 @@ def accept(figures: dict) -> tuple[bool, str]:
         return False, f"one-step error on the held-out rows {rmse:.3g} worse than the current model's {cur_rmse:.3g}"
     # A limit cycle a little wider than the tolerance costs the selection reward almost nothing: such a
     # candidate scored -84.24 against -85.11 on the new model and reached 0 of 16 starts on the plant and on
-    # its own model, where the current policy reached 16 (README, "Learning while controlling").
+    # its own model, where the current policy reached 16 (docs/design/online-learning.md).
     reached, cur_reached = figures.get("candidate_reached_on_new"), figures.get("current_reached_on_new")
     if reached is not None and cur_reached is not None and reached < cur_reached:
         n = figures.get("model_check_starts", "the")
@@ -234,7 +234,7 @@ def accept(figures: dict) -> tuple[bool, str]:
                        f"the current policy from {cur_reached}")
     # The second opinion: a model fitted where the closed loop has been (near the reference) can be wrong
     # everywhere else, and its policy with it; on the current model such a policy scored -2.3e8 where the
-    # current one scored -46 (README, "### online", the data rule window). Lenient: the current model may
+    # current one scored -46 (docs/benchmarks/online.md, the data rule window). Lenient: the current model may
     # itself be off the plant, and the good candidates measured scored at most 1.41x worse there.
     second, own = figures.get("candidate_reward_on_current"), figures.get("current_reward_on_current")
     if "candidate_reward_on_current" in figures and finite(own):  # null: the candidate fails there

@@ -73,7 +73,7 @@ def _vi_run(job, model, cfg: LearnConfig, xi, v_start=None, start_returns=None):
     ``start_returns``: a baseline's returns at the rows (``baseline_returns``); the run's V_0 is then fitted
     to them afresh with its own seed (``value.start_generations``), and its iterations go on from that
     population. Each run's V_0 is a candidate of its own: fits of the same returns differ in the slope
-    of V that the greedy choice reads, and so in the policy they give (README, "Beyond the heuristic").
+    of V that the greedy choice reads, and so in the policy they give (docs/design/value-iteration.md).
 
     The figures: wall seconds, and the worker's resident memory after the first
     and after the last iteration and its peak in between (MB), which show that
@@ -160,6 +160,11 @@ class Candidate:
     score: float  # cumulative reward on the model (symbolic_score); -inf: diverged
     value: dict  # the V-function as its dict (SymbolicExpression.to_dict)
 
+    @property
+    def is_zero(self) -> bool:
+        """The paper's V_0 = 0 (core/vi.py), which has no expression."""
+        return self.value.get("kind") == "zero"
+
     def by_reward(self):
         """Sort key: the higher reward first; ties: the lower run, then iteration."""
         return -self.score, self.run, self.iteration
@@ -185,10 +190,14 @@ def check_top(cfg: LearnConfig, model, table, k: int) -> tuple[int, list[tuple[i
     table, [(index, starts reached)] of the k, best reward first).
 
     The reward, a sum of squared errors over the selection horizon, hardly sees a policy that settles into a
-    small limit cycle about the reference, or parks just off it; the criterion does (README, "Swing-up")."""
+    small limit cycle about the reference, or parks just off it; the criterion does (docs/design/swing-up.md)."""
     reward = cfg.reward.bind(cfg.layout)
     inputs = ValueInputs(cfg.layout, cfg.reward.angles)
-    order = sorted((i for i in range(len(table)) if math.isfinite(table[i].score)), key=lambda i: table[i].by_reward())
+    # V_0 = 0 is no candidate (search_value refuses to select it): it is not checked either.
+    order = sorted((i for i in range(len(table)) if math.isfinite(table[i].score) and not table[i].is_zero),
+                   key=lambda i: table[i].by_reward())
+    if not order:
+        raise LearnError("selection.check_top: no V-function but V_0 = 0 has a finite reward on the model")
     checked = []
     for i in order[:k]:
         v = ValueFunction(SymbolicExpression.from_dict(table[i].value), inputs)
@@ -240,7 +249,7 @@ def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor, v_start=None
             f"{len(checked)} best V-functions by reward: {' '.join(str(n) for _, n in checked)}; selected "
             f"number {[i for i, _ in checked].index(best) + 1}")
     chosen = table[best]
-    if chosen.value.get("kind") == "zero":  # (a warm start's V_0 is the V it started from: a fair candidate)
+    if chosen.is_zero:  # (a warm start's V_0 is the V it started from: a fair candidate)
         raise LearnError("the best V-function is V_0 = 0; value iteration found nothing better")
     horizon = cfg.selection.horizon
     selection = {

@@ -36,7 +36,7 @@ ABSURD_RATIO = 1e8  # a feature contributing this many times the target's spread
 # 3-fold; the near-collinear pairs seen (+-2.76e4 on two lags) some 1e4-fold. A learn config's process
 # model has DEFAULT_MAX_CANCELLATION unless it says otherwise: it refuses that scale and left the arm's
 # and the hopper's models as they were. The estimator itself has none by default: on the LQR value
-# iteration of test_vi.py a bound of 1e4 left V 0.82 off (README, "The condition of a model").
+# iteration of test_vi.py a bound of 1e4 left V 0.82 off (docs/design/conditioning.md).
 # MAX_CANCELLATION is the tighter bound the swing-up's V-functions use.
 DEFAULT_MAX_CANCELLATION = 1e4
 MAX_CANCELLATION = 1e3
