@@ -13,7 +13,6 @@ so the outcome is a statistic: see MIN_DISCRETE / MIN_REFINED.
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -32,10 +31,10 @@ STARTS, CONTROL_S = 4, 6.0
 MIN_DISCRETE, MIN_REFINED = 3, 3
 
 
-def test_rig_workflow_on_the_emulator(ros_domain, tmp_path):
+def test_rig_workflow_on_the_emulator(ros_domain, tmp_path, installed_exe):
     out = tmp_path / "rig"
     res = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "rig.py"), "--preset", "demo", "--seed", "0",
+        [installed_exe("symrl_demos", "rig"), "--preset", "demo", "--seed", "0",
          "--starts", str(STARTS), "--control-s", str(CONTROL_S), "--out", str(out)],
         capture_output=True, text=True, timeout=900,
     )

@@ -1,4 +1,4 @@
-"""The whole story on a ros2_control robot, through joint_bridge: scripts/robot.py on fake_robot.
+"""The whole story on a ros2_control robot, through joint_bridge: the installed robot of symrl_demos on fake_robot.
 
 fake_robot is the arm at 100 Hz behind ros2_control's topics (JointState out, its angle wrapped as a
 continuous joint's; Float64MultiArray commands in, the last one held); joint_bridge runs from its
@@ -12,7 +12,6 @@ Real time: the recording differs from run to run, so the outcome is a statistic 
 import json
 import math
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -22,16 +21,16 @@ from symrl_learning.io.policy_file import load_policy
 
 ROOT = Path(__file__).resolve().parents[1]
 FREE, DURATION_S = 2, 6.0
-# Measured on this machine (AMD EPYC, 2 cores, 2026-12-22): `python scripts/robot.py --free 16` reached pi/4 in
+# Measured on this machine (AMD EPYC, 2 cores, 2026-12-22): `ros2 run symrl_demos robot --free 16` reached pi/4 in
 # 15 of 16 free runs (each within 0.25 s; the other left the 0.1 rad band by 3 mrad once). One of 2 leaves
 # room for a run lost to a loaded machine; a policy that does not work reaches none.
 MIN_REACHED = 1
 
 
-def test_the_arm_behind_ros2_control_learnt_and_controlled_through_the_bridge(ros_domain, tmp_path):
+def test_the_arm_behind_ros2_control_learnt_and_controlled_through_the_bridge(ros_domain, tmp_path, installed_exe):
     out = tmp_path / "robot"
     res = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "robot.py"), "--preset", "demo", "--seed", "0", "--free", str(FREE),
+        [installed_exe("symrl_demos", "robot"), "--preset", "demo", "--seed", "0", "--free", str(FREE),
          "--rest-s", "2", "--duration", str(DURATION_S), "--out", str(out)],
         capture_output=True, text=True, timeout=900,
     )

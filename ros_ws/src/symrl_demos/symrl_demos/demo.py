@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """The whole story on the simulated arm: collect -> record -> learn -> control.
 
   scripts/demo.sh                   the default preset (about 10 min on 2 cores)
@@ -11,7 +10,7 @@
                                     learning while controlling the heavier arm from nothing:
                                     a short excitation on it (396 samples), a first policy, the loop
   scripts/demo.sh --online --rig    the same on the emulated pendulum rig, with no resets, as on
-                                    hardware: scripts/rig.py --online 3 (excitation, a first policy,
+                                    hardware: rig --online 3 (excitation, a first policy,
                                     three batches beside the driver, then the live runs)
   scripts/demo.sh --task swingup    the swing-up instead: [-3, 3] V, too weak to lift the arm
                                     straight up, to the upright (learn_arm_swingup.yaml), with
@@ -46,31 +45,41 @@ import os
 import subprocess
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
-from ament_index_python.packages import get_package_share_directory
-
-from symrl_common.processes import NodeDied, NodeGroup, executable, ros_args
+from symrl_common.processes import NodeGroup, executable, ros_args
 from symrl_learning.cli.collect import collect
 from symrl_learning.cli.evaluate import evaluate
-from symrl_learning.core.optimal import GridOptimum
 from symrl_learning.core.window import RegressorWindow
-from symrl_learning.io.learn_config import load_config
-from symrl_learning.pipeline.learn import learn
-from symrl_learning.pipeline.online import read_history, running_policy
 from symrl_learning.report.summary import learn_summary, online_table, results_table
 from symrl_plants.specs import ARM, make_plant
 
-ROOT = Path(__file__).resolve().parents[1]
+from symrl_demos import story
+from symrl_demos.story import say
 
-
-def say(msg: str) -> None:
-    print(f"\n== {msg}", flush=True)
+# task: (protocol, learn config, protocol name)
+TASKS = {"paper": ("protocol_arm.yaml", "learn_arm.yaml", "arm_paper"),
+         "swingup": ("protocol_arm_swingup.yaml", "learn_arm_swingup.yaml", "arm_swingup")}
+HEAVIER = "m=0.066"  # the arm's mass 0.055 kg, +20 %
+BATCH, BATCHES = 101, 6  # a batch: one 5 s episode; 606 closed-loop samples in all
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap, args = parse_args(argv)
+    if args.rig:
+        return run_rig(args)
+    out = story.new_out(args.out, "arm", "demo")
+    if out is None:
+        return 2
+    share = story.config_dir()
+    t0 = time.monotonic()
+    if args.earlier or args.from_nothing:
+        return story.guarded("demo", lambda: online_only(args, out, share, t0), lead="\n")
+    return story.guarded("demo", lambda: nominal_then_online(args, out, share, t0), lead="\n")
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="demo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--task", choices=sorted(TASKS), default="paper",
                     help="paper: the arm to pi/4 (default); swingup: [-3, 3] V to the upright")
     ap.add_argument("--paper", action="store_true", help="the paper's settings instead of the default preset")
@@ -83,14 +92,18 @@ def main(argv=None) -> int:
     ap.add_argument("--from-nothing", action="store_true",
                     help="--online only: start from a short excitation of the changed arm, not a nominal policy")
     ap.add_argument("--physics", help=f"--online: the changed plant (default {HEAVIER})")
-    ap.add_argument("--rig", action="store_true", help="--online only: on the emulated pendulum rig (scripts/rig.py)")
+    ap.add_argument("--rig", action="store_true", help="--online only: on the emulated pendulum rig (symrl_demos rig)")
+    return ap
+
+
+def parse_args(argv):
+    """(the parser, the arguments checked: what excludes what)."""
+    ap = parser()
     args = ap.parse_args(argv)
     if args.rig:
         if not args.online or args.earlier or args.from_nothing or args.physics or args.task != "paper":
             ap.error("--rig goes with --online alone (and --preset, --paper, --seed, --jobs, --out)")
-        return subprocess.call([sys.executable, str(ROOT / "scripts" / "rig.py"), "--online", "3",
-                                "--preset", "paper" if args.paper else args.preset, "--seed", str(args.seed),
-                                "--jobs", str(args.jobs), *(["--out", args.out] if args.out else [])])
+        return ap, args
     args.physics = args.physics or HEAVIER
     if (args.earlier or args.from_nothing) and not args.online:
         ap.error("--from and --from-nothing need --online")
@@ -98,49 +111,56 @@ def main(argv=None) -> int:
         ap.error("--from and --from-nothing exclude each other")
     if args.online and args.task != "paper":
         ap.error("--online is the paper task's (the nominal arm to pi/4, then a heavier arm)")
+    return ap, args
+
+
+def run_rig(args) -> int:
+    """--online --rig: the rig story on the emulator, with three batches of learning while controlling."""
+    return subprocess.call([executable("symrl_demos", "rig"), "--online", "3",
+                            "--preset", "paper" if args.paper else args.preset, "--seed", str(args.seed),
+                            "--jobs", str(args.jobs), *(["--out", args.out] if args.out else [])])
+
+
+def online_only(args, out: Path, share: Path, t0: float) -> int:
+    """--online --from DIR / --from-nothing: step 6 alone, from an earlier demo's policy or a first one."""
+    if args.from_nothing:
+        policy, bag = first_policy(out, share, args.physics, args.seed, args.jobs)
+    else:
+        earlier = Path(args.earlier).resolve()
+        policy, bag = earlier / "learn" / "policy.json", earlier / "bag"
+    start = "a first policy from the short protocol" if args.from_nothing else "the nominal policy"
+    return online(out, policy, bag, share, args.physics, t0, start)
+
+
+def nominal_then_online(args, out: Path, share: Path, t0: float) -> int:
+    """Steps 1-5 on the nominal arm, then (--online) step 6 from the policy learnt."""
+    bag, cfg, summary, (results, eval_dir, plant) = nominal_story(args, out, share)
+    print_results(args, out, bag, cfg, summary, results, eval_dir, plant, t0)
+    if args.online:
+        return online(out, out / "learn" / "policy.json", bag, share, args.physics, t0)
+    return 0
+
+
+def nominal_story(args, out: Path, share: Path):
+    """Steps 1-4: collect, learn, control over ROS; (bag, config, learn summary, (results, eval dir, plant))."""
     protocol, config, protocol_name = TASKS[args.task]
-    out = Path(args.out or ROOT / "runs" / time.strftime("arm-%Y%m%d-%H%M%S")).resolve()
-    if out.exists():
-        print(f"demo: {out} exists; choose another --out", file=sys.stderr)
-        return 2
-    out.mkdir(parents=True)
-    share = Path(get_package_share_directory("symrl_learning")) / "config"
     preset = None if args.paper else args.preset
-    t0 = time.monotonic()
-    if args.earlier or args.from_nothing:
-        try:
-            if args.from_nothing:
-                policy, bag = first_policy(out, share, args.physics, args.seed, args.jobs)
-            else:
-                earlier = Path(args.earlier).resolve()
-                policy, bag = earlier / "learn" / "policy.json", earlier / "bag"
-            start = "a first policy from the short protocol" if args.from_nothing else "the nominal policy"
-            return online(out, policy, bag, share, args.physics, t0, start)
-        except KeyboardInterrupt:
-            print("\ndemo: interrupted; every node was stopped", file=sys.stderr)
-            return 130
-        except (NodeDied, TimeoutError) as err:
-            print(f"\ndemo: error: {err}", file=sys.stderr)
-            return 1
-    try:
-        say(f"1-2. collecting data: plant_sim (arm, lockstep) + excitation ({protocol}) + recorder")
-        bag = collect(out, "arm", share / protocol, protocol_name, args.seed)
-        say(f"bag written: {bag}")
-        say(f"3. learning ({'paper settings' if preset is None else 'preset ' + preset})")
-        cfg = load_config(share / config, preset)
-        summary = learn([bag], replace(cfg, seed=args.seed), out / "learn", args.jobs)
-        say("4. controlling plant_sim with the policy node from the 16 initial states (ROS, lockstep)")
-        results, _, eval_dir, plant = evaluate(out / "learn" / "policy.json", "arm", engine="ros",
-                                               mode="lockstep", duration_s=10.0, out=out / "evaluate",
-                                               tolerance=cfg.check_tolerance,
-                                               reach_within_s=cfg.check_reach_within_s,
-                                               start_at_rest=cfg.check_start_at_rest)
-    except KeyboardInterrupt:
-        print("\ndemo: interrupted; every node was stopped", file=sys.stderr)
-        return 130
-    except (NodeDied, TimeoutError) as err:
-        print(f"\ndemo: error: {err}", file=sys.stderr)
-        return 1
+    say(f"1-2. collecting data: plant_sim (arm, lockstep) + excitation ({protocol}) + recorder")
+    bag = collect(out, "arm", share / protocol, protocol_name, args.seed)
+    say(f"bag written: {bag}")
+    say(f"3. learning ({'paper settings' if preset is None else 'preset ' + preset})")
+    cfg, summary = story.learn_from([bag], share / config, preset, args.seed, out / "learn", args.jobs)
+    say("4. controlling plant_sim with the policy node from the 16 initial states (ROS, lockstep)")
+    results, _, eval_dir, plant = evaluate(out / "learn" / "policy.json", "arm", engine="ros",
+                                           mode="lockstep", duration_s=10.0, out=out / "evaluate",
+                                           tolerance=cfg.check_tolerance,
+                                           reach_within_s=cfg.check_reach_within_s,
+                                           start_at_rest=cfg.check_start_at_rest)
+    return bag, cfg, summary, (results, eval_dir, plant)
+
+
+def print_results(args, out: Path, bag: Path, cfg, summary, results, eval_dir, plant, t0: float) -> None:
+    """Step 5: the learning summary, the closed loop's table (and the swing-up's optimum), where things are."""
     say("5. results")
     print(learn_summary(summary))
     print("## Closed loop over ROS (plant_sim + policy node, lockstep), 10 s per start\n")
@@ -151,31 +171,16 @@ def main(argv=None) -> int:
           f"learning report: {out / 'learn' / 'report'}/summary.md and *.png\n"
           f"closed-loop plots and bag: {eval_dir}/\n"
           f"total time {time.monotonic() - t0:.0f} s")
-    if args.online:
-        try:
-            return online(out, out / "learn" / "policy.json", bag, share, args.physics, t0)
-        except KeyboardInterrupt:
-            print("\ndemo: interrupted; every node was stopped", file=sys.stderr)
-            return 130
-    return 0
-
-
-# task: (protocol, learn config, protocol name)
-TASKS = {"paper": ("protocol_arm.yaml", "learn_arm.yaml", "arm_paper"),
-         "swingup": ("protocol_arm_swingup.yaml", "learn_arm_swingup.yaml", "arm_swingup")}
-HEAVIER = "m=0.066"  # the arm's mass 0.055 kg, +20 %
-BATCH, BATCHES = 101, 6  # a batch: one 5 s episode; 606 closed-loop samples in all
 
 
 def optimum_line(cfg, results) -> str:
     """The policy's mean return beside the task's optimum (DP on the arm's true state, same starts, and the
     controller's first inputs safe where it waits for its window: core/optimal.py)."""
-    optimum = GridOptimum(make_plant("arm"), cfg.reward, cfg.actions, int(round(10.0 / ARM.ts)))
     wait = RegressorWindow.warmup(cfg.layout, cfg.input_delay, cfg.check_start_at_rest)
-    best = optimum.runs([r.initial_state for r in results], wait).mean_return
     mean = sum(r.cumulative_reward for r in results) / len(results)
-    return (f"\nmean return {mean:.2f}; the optimum (dynamic programming on the arm's true state, the same "
-            f"actions and reward) {best:.2f}: {mean / best:.2f}x it")
+    return "\n" + story.optimum_line(make_plant("arm"), cfg, [r.initial_state for r in results],
+                                     int(round(10.0 / ARM.ts)), mean,
+                                     "the arm's true state, the same actions and reward", wait)
 
 
 def first_policy(out: Path, share: Path, physics: str, seed: int, jobs: int) -> tuple[Path, Path]:
@@ -183,8 +188,7 @@ def first_policy(out: Path, share: Path, physics: str, seed: int, jobs: int) -> 
     say(f"1-3. from nothing: the short protocol on the arm with {physics} (plant_sim, lockstep), then learning "
         "at the small preset")
     bag = collect(out, "arm", share / "protocol_arm_short.yaml", "arm_short", seed, physics=[physics])
-    cfg = load_config(share / "learn_arm.yaml", "small")
-    summary = learn([bag], replace(cfg, seed=seed), out / "learn", jobs)
+    _, summary = story.learn_from([bag], share / "learn_arm.yaml", "small", seed, out / "learn", jobs)
     say(f"   {summary['data']['rows']} rows learnt from; the first policy: {out / 'learn' / 'policy.json'}")
     return out / "learn" / "policy.json", bag
 
@@ -199,25 +203,9 @@ def online(out: Path, policy: Path, bag: Path, share: Path, physics: str, t0: fl
     before, _, _, _ = evaluate(policy, "arm", engine="pure", duration_s=10.0, physics=[physics],
                                out=out / "online_nominal_on_changed")
     say(f"   the starting policy on the changed arm: {sum(r.reached for r in before)} of 16 starts")
-    starts = [json_state(s) for s in ARM.starts]
-    try:
-        with NodeGroup(out / "online_logs") as group:
-            learner = group.start("online", [executable("symrl_learning", "online"), *ros_args(
-                config=str(share / "learn_arm.yaml"), preset="small", policy=str(policy), base_bags=[str(bag)],
-                out=str(out / "online"), batch_samples=BATCH, max_batches=BATCHES, episode_samples=BATCH,
-                starts=starts, judge_physics=[physics])], expect_exit=True)
-            group.start("policy", [executable("symrl_learning", "policy"),
-                                   *ros_args(policy=str(policy), plant="arm", exploration=0.1)])
-            group.start("plant_sim", [executable("symrl_plants", "plant_sim"),
-                                      *ros_args(plant="arm", mode="realtime", physics=[physics])])
-            if group.wait(learner, timeout_s=900) != 0:
-                print(f"demo: the online learner failed:\n{group.tail(learner)}", file=sys.stderr)
-                return 1
-    except (NodeDied, TimeoutError) as err:
-        print(f"\ndemo: error: {err}", file=sys.stderr)
+    if not learn_while_controlling(out, policy, bag, share, physics):
         return 1
-    history = read_history(out / "online" / "online.jsonl")
-    current = running_policy(history, policy)
+    history, current = story.online_outcome(out / "online", policy)
     print(f"\n## Learning while controlling: arm with {physics}, from {start}\n")
     print(online_table(history, on_plant="candidate on the changed arm"))
     results, _, _, _ = evaluate(current, "arm", engine="pure", duration_s=10.0, physics=[physics],
@@ -227,6 +215,24 @@ def online(out: Path, policy: Path, bag: Path, share: Path, physics: str, t0: fl
     print(f"\nonline history: {out / 'online' / 'online.jsonl'}; candidates: {out / 'online' / 'policies'}/\n"
           f"total time {time.monotonic() - t0:.0f} s")
     return 0
+
+
+def learn_while_controlling(out: Path, policy: Path, bag: Path, share: Path, physics: str) -> bool:
+    """The online learner, the policy node (10 % exploration) and plant_sim (realtime, the changed arm) until
+    the learner's last batch; False (and its log) when the learner failed."""
+    starts = [json_state(s) for s in ARM.starts]
+    with NodeGroup(out / "online_logs") as group:
+        learner = story.start_online_learner(
+            group, config=str(share / "learn_arm.yaml"), preset="small", policy=str(policy), base_bags=[str(bag)],
+            out=str(out / "online"), batch_samples=BATCH, max_batches=BATCHES, episode_samples=BATCH,
+            starts=starts, judge_physics=[physics])
+        story.start_explorer(group, "policy", policy, "arm")
+        group.start("plant_sim", [executable("symrl_plants", "plant_sim"),
+                                  *ros_args(plant="arm", mode="realtime", physics=[physics])])
+        if group.wait(learner, timeout_s=900) != 0:
+            print(f"demo: the online learner failed:\n{group.tail(learner)}", file=sys.stderr)
+            return False
+    return True
 
 
 def json_state(state) -> str:

@@ -1,12 +1,11 @@
-#!/usr/bin/env python3
 """The paper's pendulum experiment (section III-C) on a rig: the emulator, or a real port.
 
   source scripts/env.sh
-  python scripts/rig.py                         # the device emulator (default)
-  python scripts/rig.py --port /dev/ttyACM0     # a real rig (live control from rest only)
-  python scripts/rig.py --preset tiny --control-s 3 --starts 2   # quick check
-  python scripts/rig.py --online 3              # then learning while controlling, 3 batches
-  python scripts/rig.py --task swingup          # the swing-up: [-3, 3] V to the upright (issue 15)
+  ros2 run symrl_demos rig                         # the device emulator (default)
+  ros2 run symrl_demos rig --port /dev/ttyACM0     # a real rig (live control from rest only)
+  ros2 run symrl_demos rig --preset tiny --control-s 3 --starts 2   # quick check
+  ros2 run symrl_demos rig --online 3              # then learning while controlling, 3 batches
+  ros2 run symrl_demos rig --task swingup          # the swing-up: [-3, 3] V to the upright (issue 15)
 
 1. 30 s of random excitation among 11 levels over [-5, 5] V through the driver
    (realtime, no reset: hardware cannot be teleported), recorded to OUT/bag
@@ -36,27 +35,24 @@ import math
 import os
 import sys
 import time
-from dataclasses import replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from ament_index_python.packages import get_package_share_directory
 
 from symrl_common.processes import NodeDied, NodeGroup, executable, ros_args
-from symrl_learning.core.optimal import GridOptimum
 from symrl_learning.core.rollout import Rollout
 from symrl_learning.io.excitation_protocol import load_protocol
 from symrl_learning.io.jsonfile import write_json_atomic
-from symrl_learning.io.learn_config import load_config
 from symrl_learning.io.policy_file import load_policy
 from symrl_learning.pipeline.evaluation import judge
-from symrl_learning.pipeline.learn import learn
-from symrl_learning.pipeline.online import read_history, running_policy
 from symrl_learning.report.plots import plot_runs
 from symrl_learning.report.summary import learn_summary, online_table
 from symrl_learning.report.tables import markdown_table
 from symrl_pendulum_driver.emulated_device import EmulatorParams, emulated_physics
 from symrl_plants.specs import PENDULUM, make_plant
+
+from symrl_demos import story
 
 # --task: (learn config, excitation protocol), both in symrl_learning's config folder, and the seconds within
 # which a live run must reach the reference (and stay within TOLERANCE): the paper's 5, the swing-up's 10 (the
@@ -151,22 +147,20 @@ def control(group, listener, policy_path, starts, seconds, refine, side) -> list
 def online(group, policy_path: Path, bag: Path, config: Path, preset: str, out: Path, batches: int,
            batch_samples: int, seed: int) -> tuple[Path, list]:
     """Step 2b: learning while controlling the rig, no resets; (the policy running at the end, the history)."""
-    learner = group.start("online", [executable("symrl_learning", "online"), *ros_args(
-        config=str(config), preset="" if preset == "paper" else preset,
+    learner = story.start_online_learner(
+        group, config=str(config), preset="" if preset == "paper" else preset,
         policy=str(policy_path), base_bags=[str(bag)],
-        out=str(out), batch_samples=batch_samples, max_batches=batches, seed=seed)], expect_exit=True)
-    policy = group.start("policy_online", [executable("symrl_learning", "policy"),
-                                           *ros_args(policy=str(policy_path), plant="pendulum", exploration=0.1)])
+        out=str(out), batch_samples=batch_samples, max_batches=batches, seed=seed)
+    policy = story.start_explorer(group, "policy_online", policy_path, "pendulum")
     # Every batch takes batch_samples x Ts of the rig, and a relearn after it; the last relearn ends the learner.
     rc = group.wait(learner, timeout_s=batches * (batch_samples * PENDULUM.ts + 300) + 60)
     group.stop(policy)
     if rc != 0:
         raise NodeDied(f"the online learner failed with status {rc}:\n{group.tail(learner)}")
-    history = read_history(out / "online.jsonl")
+    history, current = story.online_outcome(out, policy_path)
     for h in history:
-        print(f"[rig] online: batches 1-{h['batch']}, {h['samples']} samples: {h['decision']}", file=sys.stderr,
-              flush=True)
-    return running_policy(history, policy_path), history
+        story.note("rig", f"online: batches 1-{h['batch']}, {h['samples']} samples: {h['decision']}")
+    return current, history
 
 
 def rows(loaded, runs, tolerance, reach_s):
@@ -201,15 +195,36 @@ def optimum_line(cfg, res, seconds: float) -> str:
     state it acts on follows from the last sample and the input pending. So this is the task's optimum; only
     the emulator's angle noise (0.001 rad) is left out of it."""
     plant = make_plant("arm", **emulated_physics(EmulatorParams()))
-    optimum = GridOptimum(plant, cfg.reward, cfg.actions, int(round(seconds / PENDULUM.ts)))
-    best = optimum.runs([[r["alpha0"], 0.0] for r in res]).mean_return
     mean = float(np.mean([r["cumulative_reward"] for r in res]))
-    return (f"mean return {mean:.2f}; the optimum (dynamic programming on the emulator's pendulum) "
-            f"{best:.2f}: {mean / best:.2f}x it")
+    return story.optimum_line(plant, cfg, [[r["alpha0"], 0.0] for r in res], int(round(seconds / PENDULUM.ts)),
+                              mean, "the emulator's pendulum")
+
+
+@dataclass
+class Live:
+    """What the live part of the story (steps 1-3, through the driver) gives the report."""
+
+    cfg: object
+    summary: dict
+    policy_path: Path
+    history: list
+    loaded: object
+    discrete: list
+    refined: list
+    driver: dict
+    emulated: bool
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    args = parse_args(argv)
+    out = story.new_out(args.out, "pendulum", "rig")
+    if out is None:
+        return 2
+    return story.guarded("rig", lambda: run(args, out))
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="rig", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--port", help="a real rig's serial port; default: start the emulator")
     ap.add_argument("--task", choices=sorted(TASKS), default="paper",
                     help="paper: to pi/4 over [-5, 5] V (default); swingup: [-3, 3] V to the upright")
@@ -223,109 +238,129 @@ def main(argv=None) -> int:
     ap.add_argument("--starts", type=int, default=18, help="how many of the starts to run (emulator)")
     ap.add_argument("--emulator-arg", action="append", default=[], help="extra emulator argument (repeatable)")
     ap.add_argument("--out", help="output directory (default runs/pendulum-<time>)")
+    return ap
+
+
+def parse_args(argv):
+    ap = parser()
     args = ap.parse_args(argv)
     if args.online < 0 or args.batch_samples < 10:
         ap.error("--online must be >= 0 and --batch-samples >= 10")
-    root = Path(__file__).resolve().parents[1]
-    out = Path(args.out or root / "runs" / time.strftime("pendulum-%Y%m%d-%H%M%S")).resolve()
-    if out.exists():
-        print(f"rig: {out} exists; choose another --out", file=sys.stderr)
-        return 2
-    out.mkdir(parents=True)
-    share = Path(get_package_share_directory("symrl_learning")) / "config"
+    return args
+
+
+def run(args, out: Path) -> int:
+    """Steps 1-4 into ``out``."""
+    share = story.config_dir()
     config, protocol = (share / name for name in TASKS[args.task][:2])
     reach_s = TASKS[args.task][2]
     planned = load_protocol(protocol)
     t0 = time.monotonic()
-    side = None
-    listener = None
+    live = live_story(args, out, config, protocol, planned)
+    report(args, out, live, reach_s, t0)
+    return 0
+
+
+def live_story(args, out: Path, config: Path, protocol: Path, planned) -> Live:
+    """Steps 1-3 through the driver: excitation, learning (and 2b, online), live control; every node stopped."""
+    side = listener = None
     try:
         with NodeGroup(out / "logs") as group:
-            port = args.port
-            if port is None:
-                from symrl_pendulum_driver.side_channel import SideChannel
-
-                link, sock = out / "pendulum.tty", out / "pendulum.sock"
-                group.start("emulator", [executable("symrl_pendulum_driver", "emulator"), "--link", str(link),
-                                         "--side-channel", str(sock), "--seed", str(args.seed), *args.emulator_arg])
-                wait_for(link, group)
-                wait_for(sock, group)
-                side = SideChannel(str(sock))
-                port = str(link)
-            bag = out / "bag"
-            rec = group.start("recorder", [executable("symrl_learning", "recorder"),
-                                           *ros_args(output=str(bag), custom_data=["plant=pendulum",
-                                                                                   f"protocol={planned.name}"])])
-            group.start("driver", [executable("symrl_pendulum_driver", "driver"), *ros_args(port=port)])
-            seconds = planned.total_steps * PENDULUM.ts
-            print(f"[rig] 1. {seconds:.0f} s of excitation through the driver ({protocol.name})", file=sys.stderr,
-                  flush=True)
-            exc = group.start("excitation", [executable("symrl_learning", "excitation"),
-                                             *ros_args(protocol=str(protocol), mode="realtime",
-                                                       seed=args.seed, timeout=10.0)], expect_exit=True)
-            rc = group.wait(exc, timeout_s=180)
-            if rc != 0:
-                raise NodeDied(f"excitation failed with status {rc}:\n{group.tail(exc)}")
-            group.stop(rec)
-            print("[rig] 2. learning", file=sys.stderr, flush=True)
-            preset = None if args.preset == "paper" else args.preset
-            cfg = replace(load_config(config, preset), seed=args.seed)
-            summary = learn([bag], cfg, out / "learn", args.jobs)
-            policy_path = out / "learn" / "policy.json"
-            history = []
+            port, side = connect(group, args, out)
+            bag = excite(group, out, port, protocol, planned, args.seed)
+            story.note("rig", "2. learning")
+            cfg, summary = story.learn_from([bag], config, None if args.preset == "paper" else args.preset,
+                                            args.seed, out / "learn", args.jobs)
+            policy_path, history = out / "learn" / "policy.json", []
             if args.online:
-                print(f"[rig] 2b. {args.online} batches of learning while controlling", file=sys.stderr, flush=True)
+                story.note("rig", f"2b. {args.online} batches of learning while controlling")
                 policy_path, history = online(group, policy_path, bag, config, args.preset, out / "online",
                                               args.online, args.batch_samples, args.seed)
             loaded = load_policy(policy_path)
-            starts = [0.0] if side is None else [s[0] for s in PENDULUM.starts]
-            starts = starts[: max(1, args.starts)]
-            print("[rig] 3. live control through the driver", file=sys.stderr, flush=True)
+            starts = ([0.0] if side is None else [s[0] for s in PENDULUM.starts])[: max(1, args.starts)]
+            story.note("rig", "3. live control through the driver")
             listener = Listener()
             discrete = control(group, listener, policy_path, starts, args.control_s, False, side)
             refined = control(group, listener, policy_path, starts, args.control_s, True, side)
-    except (NodeDied, TimeoutError) as err:
-        print(f"rig: error: {err}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("rig: interrupted; every node was stopped", file=sys.stderr)
-        return 130
     finally:
         if listener is not None:
             listener.close()
         if side is not None:
             side.close()
-    driver = {k: listener.driver.get(k) for k in DRIVER_FIGURES}
-    res_d = rows(loaded, discrete, TOLERANCE, reach_s)
-    res_r = rows(loaded, refined, TOLERANCE, reach_s)
-    reference = loaded.policy.reward.spec.reference
-    optimum = []
-    if args.task == "swingup" and side is not None and not args.emulator_arg:  # the emulator's own physics
-        optimum = [f"{label}: {optimum_line(cfg, res, args.control_s)}" for label, res in
-                   (("discrete", res_d), ("refined", res_r))] + [""]
-        for line in optimum[:-1]:
-            print(f"[rig] {line}", file=sys.stderr, flush=True)
-    for label, runs in (("discrete", discrete), ("refined", refined)):
+    return Live(cfg, summary, policy_path, history, loaded, discrete, refined,
+                {k: listener.driver.get(k) for k in DRIVER_FIGURES}, side is not None)
+
+
+def connect(group, args, out: Path):
+    """(the port the driver opens, the emulator's side channel or None): --port, or an emulator started here."""
+    if args.port is not None:
+        return args.port, None
+    from symrl_pendulum_driver.side_channel import SideChannel
+
+    link, sock = out / "pendulum.tty", out / "pendulum.sock"
+    group.start("emulator", [executable("symrl_pendulum_driver", "emulator"), "--link", str(link),
+                             "--side-channel", str(sock), "--seed", str(args.seed), *args.emulator_arg])
+    wait_for(link, group)
+    wait_for(sock, group)
+    return str(link), SideChannel(str(sock))
+
+
+def excite(group, out: Path, port: str, protocol: Path, planned, seed: int) -> Path:
+    """Step 1: the recorder and the driver, then the protocol through it (realtime, no reset); the bag."""
+    bag = out / "bag"
+    rec = story.start_recorder(group, bag, "pendulum", planned.name)
+    group.start("driver", [executable("symrl_pendulum_driver", "driver"), *ros_args(port=port)])
+    seconds = planned.total_steps * PENDULUM.ts
+    story.note("rig", f"1. {seconds:.0f} s of excitation through the driver ({protocol.name})")
+    story.run_excitation(group, protocol, seed, timeout_s=180)
+    group.stop(rec)
+    return bag
+
+
+def report(args, out: Path, live: Live, reach_s: float, t0: float) -> None:
+    """Step 4: the tables, the swing-up's optimum, Fig. 8's plots, OUT/report.md and results.json."""
+    res_d = rows(live.loaded, live.discrete, TOLERANCE, reach_s)
+    res_r = rows(live.loaded, live.refined, TOLERANCE, reach_s)
+    reference = live.loaded.policy.reward.spec.reference
+    optimum = optimum_lines(args, live, res_d, res_r)
+    plot_fig8(args, out, live, reference)
+    online_part = ["### Learning while controlling (no resets)", "", online_table(live.history), ""] \
+        if live.history else []
+    text = "\n".join([learn_summary(live.summary), *online_part,
+                      f"## Live control through the driver ({live.policy_path})", "",
+                      *(table(title, res, reference, reach_s, args.task == "paper")
+                        for title, res in (("Discrete policy", res_d), ("Continuous refinement", res_r))),
+                      *optimum,
+                      "### Driver (its last diagnostics)", "",
+                      ", ".join(f"{k} {v}" for k, v in live.driver.items()), "",
+                      f"Total time {time.monotonic() - t0:.0f} s. Bag {out / 'bag'}; artifacts {out / 'learn'}; "
+                      f"plots {out}/fig8_*.png."])
+    (out / "report.md").write_text(text + "\n", encoding="utf-8")
+    write_json_atomic(out / "results.json", {"discrete": res_d, "refined": res_r, "learn": live.summary,
+                                             "policy": str(live.policy_path), "online": live.history,
+                                             "device": "emulator" if live.emulated else args.port,
+                                             "driver": live.driver})
+    print(text)
+
+
+def optimum_lines(args, live: Live, res_d, res_r) -> list[str]:
+    """--task swingup on the emulator's own physics: each mode's mean return beside the optimum (and a blank)."""
+    if not (args.task == "swingup" and live.emulated and not args.emulator_arg):
+        return []
+    lines = [f"{label}: {optimum_line(live.cfg, res, args.control_s)}" for label, res in
+             (("discrete", res_d), ("refined", res_r))]
+    for line in lines:
+        story.note("rig", line)
+    return lines + [""]
+
+
+def plot_fig8(args, out: Path, live: Live, reference: float) -> None:
+    """OUT/fig8_<mode>.png: the runs from 0 and -pi (or the first), as Fig. 8."""
+    for label, runs in (("discrete", live.discrete), ("refined", live.refined)):
         pick = [r for r in runs if r[0] in (0.0, -math.pi)] or runs[:1]
         plot_runs(out / f"fig8_{label}.png", [(f"alpha0={a:.2f}", r.t, r.y[0], r.u[0]) for a, r in pick], ["alpha"],
-                  reference, title=f"pendulum rig ({'emulator' if side else args.port}), {label} policy",
+                  reference, title=f"pendulum rig ({'emulator' if live.emulated else args.port}), {label} policy",
                   u_label="u [V]")
-    online_part = ["### Learning while controlling (no resets)", "", online_table(history), ""] if history else []
-    report = "\n".join([learn_summary(summary), *online_part,
-                        f"## Live control through the driver ({policy_path})", "",
-                        *(table(title, res, reference, reach_s, args.task == "paper")
-                          for title, res in (("Discrete policy", res_d), ("Continuous refinement", res_r))),
-                        *optimum,
-                        "### Driver (its last diagnostics)", "",
-                        ", ".join(f"{k} {v}" for k, v in driver.items()), "",
-                        f"Total time {time.monotonic() - t0:.0f} s. Bag {out / 'bag'}; artifacts {out / 'learn'}; "
-                        f"plots {out}/fig8_*.png."])
-    (out / "report.md").write_text(report + "\n", encoding="utf-8")
-    write_json_atomic(out / "results.json", {"discrete": res_d, "refined": res_r, "learn": summary,
-                                             "policy": str(policy_path), "online": history,
-                                             "device": "emulator" if side else args.port, "driver": driver})
-    print(report)
-    return 0
 
 
 if __name__ == "__main__":

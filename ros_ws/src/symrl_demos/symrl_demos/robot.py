@@ -1,10 +1,9 @@
-#!/usr/bin/env python3
 """The whole story on a ros2_control robot, through joint_bridge: excitation, a bag, learn, control.
 
   source scripts/env.sh
-  python scripts/robot.py                          # the fake ros2_control robot (the arm at 100 Hz)
-  python scripts/robot.py --own-robot --bridge-params my_bridge.params.yaml   # your robot, already running
-  python scripts/robot.py --preset tiny --free 2   # a quick check
+  ros2 run symrl_demos robot                          # the fake ros2_control robot (the arm at 100 Hz)
+  ros2 run symrl_demos robot --own-robot --bridge-params my_bridge.params.yaml   # your robot, already running
+  ros2 run symrl_demos robot --preset tiny --free 2   # a quick check
 
 1. joint_bridge from a params file (default: the shipped one, set for fake_robot), in front of
    fake_robot (unless --own-robot: then your robot's joint_state_broadcaster and controller);
@@ -23,40 +22,41 @@ import argparse
 import os
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
 
-from symrl_common.processes import NodeDied, NodeGroup, executable, ros_args
+from symrl_common.processes import NodeGroup, executable
 from symrl_learning.cli.evaluate import evaluate
 from symrl_learning.io.excitation_protocol import load_protocol
 from symrl_learning.io.jsonfile import write_json_atomic
-from symrl_learning.io.learn_config import load_config
-from symrl_learning.pipeline.learn import learn
 from symrl_learning.report.summary import learn_summary
 from symrl_plants.specs import ARM
+
+from symrl_demos import story
 
 REACH_S, TOLERANCE = 5.0, 0.1  # the paper's criterion (section III-B)
 
 
 def excite(group: NodeGroup, protocol: Path, bag: Path, seed: int) -> None:
     planned = load_protocol(protocol, seed)
-    rec = group.start("recorder", [executable("symrl_learning", "recorder"),
-                                   *ros_args(output=str(bag), custom_data=["plant=arm", f"protocol={planned.name}"])])
-    print(f"[robot] 2. {planned.total_steps * ARM.ts:.0f} s of excitation through the bridge ({protocol.name})",
-          file=sys.stderr, flush=True)
-    exc = group.start("excitation", [executable("symrl_learning", "excitation"),
-                                     *ros_args(protocol=str(protocol), mode="realtime", seed=seed, timeout=10.0)],
-                      expect_exit=True)
-    rc = group.wait(exc, timeout_s=planned.total_steps * ARM.ts + 120)
-    if rc != 0:
-        raise NodeDied(f"excitation failed with status {rc}:\n{group.tail(exc)}")
+    rec = story.start_recorder(group, bag, "arm", planned.name)
+    story.note("robot", f"2. {planned.total_steps * ARM.ts:.0f} s of excitation through the bridge ({protocol.name})")
+    story.run_excitation(group, protocol, seed, timeout_s=planned.total_steps * ARM.ts + 120)
     group.stop(rec)
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    args = parse_args(argv)
+    out = story.new_out(args.out, "robot", "robot")
+    if out is None:
+        return 2
+    return story.guarded("robot", lambda: run(args, out))
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="robot", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--own-robot", action="store_true", help="do not start fake_robot: your robot is running")
     ap.add_argument("--bridge-params", help="joint_bridge's params file (default: the shipped one, for fake_robot)")
     ap.add_argument("--robot-arg", action="append", default=[], metavar="NAME:=VALUE",
@@ -68,52 +68,55 @@ def main(argv=None) -> int:
     ap.add_argument("--rest-s", type=float, default=3.0, help="seconds of safe input before each free run")
     ap.add_argument("--duration", type=float, default=10.0, help="seconds per free run")
     ap.add_argument("--out", help="output directory (default runs/robot-<time>)")
+    return ap
+
+
+def parse_args(argv):
+    ap = parser()
     args = ap.parse_args(argv)
     if args.free < 1 or args.rest_s < 0:
         ap.error("--free must be >= 1 and --rest-s >= 0")
-    root = Path(__file__).resolve().parents[1]
-    out = Path(args.out or root / "runs" / time.strftime("robot-%Y%m%d-%H%M%S")).resolve()
-    if out.exists():
-        print(f"robot: {out} exists; choose another --out", file=sys.stderr)
-        return 2
-    out.mkdir(parents=True)
-    config_dir = Path(get_package_share_directory("symrl_learning")) / "config"
+    return args
+
+
+def run(args, out: Path) -> int:
+    """Steps 1-5 into ``out``."""
+    config_dir = story.config_dir()
     bridge_params = Path(args.bridge_params or Path(get_package_share_directory("symrl_ros2_control")) / "config"
                          / "joint_bridge.params.yaml")
     t0 = time.monotonic()
-    try:
-        with NodeGroup(out / "logs") as group:
-            if not args.own_robot:
-                extra = [a for arg in args.robot_arg for a in ("-p", arg)]
-                group.start("fake_robot", [executable("symrl_ros2_control", "fake_robot"), "--ros-args", *extra])
-            print(f"[robot] 1. joint_bridge ({bridge_params})", file=sys.stderr, flush=True)
-            group.start("joint_bridge", [executable("symrl_ros2_control", "joint_bridge"), "--ros-args",
-                                         "--params-file", str(bridge_params)])
-            excite(group, config_dir / "protocol_arm_robot.yaml", out / "bag", args.seed)
-            print("[robot] 3. learning", file=sys.stderr, flush=True)
-            cfg = replace(load_config(config_dir / "learn_arm_robot.yaml", None if args.preset == "paper" else args.preset),
-                          seed=args.seed)
-            summary = learn([out / "bag"], cfg, out / "learn", args.jobs)
-            print(f"[robot] 4. {args.free} free runs through the bridge", file=sys.stderr, flush=True)
-            results, _, _, _ = evaluate(out / "learn" / "policy.json", "arm", "ros", "realtime", args.duration, TOLERANCE,
-                              REACH_S, out=out / "evaluate", attach=True, free_runs=args.free, rest_s=args.rest_s)
-    except (NodeDied, TimeoutError) as err:
-        print(f"robot: error: {err}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("robot: interrupted; every node was stopped", file=sys.stderr)
-        return 130
+    with NodeGroup(out / "logs") as group:
+        if not args.own_robot:
+            extra = [a for arg in args.robot_arg for a in ("-p", arg)]
+            group.start("fake_robot", [executable("symrl_ros2_control", "fake_robot"), "--ros-args", *extra])
+        story.note("robot", f"1. joint_bridge ({bridge_params})")
+        group.start("joint_bridge", [executable("symrl_ros2_control", "joint_bridge"), "--ros-args",
+                                     "--params-file", str(bridge_params)])
+        excite(group, config_dir / "protocol_arm_robot.yaml", out / "bag", args.seed)
+        story.note("robot", "3. learning")
+        _, summary = story.learn_from([out / "bag"], config_dir / "learn_arm_robot.yaml",
+                                      None if args.preset == "paper" else args.preset, args.seed, out / "learn",
+                                      args.jobs)
+        story.note("robot", f"4. {args.free} free runs through the bridge")
+        results, _, _, _ = evaluate(out / "learn" / "policy.json", "arm", "ros", "realtime", args.duration, TOLERANCE,
+                                    REACH_S, out=out / "evaluate", attach=True, free_runs=args.free,
+                                    rest_s=args.rest_s)
+    report(out, summary, results, t0)
+    return 0
+
+
+def report(out: Path, summary: dict, results, t0: float) -> None:
+    """Step 5: OUT/report.md and results.json, the report printed."""
     runs = [r.to_dict() for r in results]
     reached = sum(r["reached"] for r in runs)
-    report = "\n".join([learn_summary(summary), "## Free runs through joint_bridge", "",
-                        f"{reached} of {len(runs)} free runs reach pi/4 within {REACH_S:g} s and stay "
-                        f"within {TOLERANCE} rad (evaluate: {out / 'evaluate'}).", "",
-                        f"Total time {time.monotonic() - t0:.0f} s. Bag {out / 'bag'}; artifacts {out / 'learn'}."])
-    (out / "report.md").write_text(report + "\n", encoding="utf-8")
+    text = "\n".join([learn_summary(summary), "## Free runs through joint_bridge", "",
+                      f"{reached} of {len(runs)} free runs reach pi/4 within {REACH_S:g} s and stay "
+                      f"within {TOLERANCE} rad (evaluate: {out / 'evaluate'}).", "",
+                      f"Total time {time.monotonic() - t0:.0f} s. Bag {out / 'bag'}; artifacts {out / 'learn'}."])
+    (out / "report.md").write_text(text + "\n", encoding="utf-8")
     write_json_atomic(out / "results.json", {"reached": reached, "free_runs": len(runs), "runs": runs,
                                              "learn": summary})
-    print(report)
-    return 0
+    print(text)
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-# The arm behind a ros2_control robot (scripts/robot.py; README "Your robot on ros2_control"): 30 s of
+# The arm behind a ros2_control robot (ros2 run symrl_demos robot; README "Your robot on ros2_control"): 30 s of
 # protocol_arm_robot.yaml through joint_bridge, no resets, to pi/4. The settings are learn_pendulum.yaml's
 # (the rig's task: the same actions, Ts and reward) but for the plant, the angle and the input delay:
 # - angles: [alpha]: without resets the arm turns over the top again and again under random inputs
@@ -38,7 +38,7 @@ selection:                   # 16 initial angles evenly around the circle, at re
   initial_outputs: [[0.0], [0.392699081698724], [0.785398163397448], [1.178097245096172], [1.570796326794897], [1.963495408493621], [2.356194490192345], [2.748893571891069], [3.141592653589793], [3.534291735288517], [3.926990816987241], [4.319689898685965], [4.71238898038469], [5.105088062083414], [5.497787143782138], [5.890486225480862]]
   horizon: 100
 presets:
-  demo:                      # scripts/robot.py's default and the CI's (tests/test_robot_story.py): learn_pendulum.yaml's demo
+  demo:                      # symrl_demos robot's default and the CI's (tests/test_robot_story.py): learn_pendulum.yaml's demo
     model: {method: least_squares, degree: 1, functions: [sin, cos]}
     value: {population_size: 200, generations_per_iteration: 50, n_runs: 16, n_iterations: 8}
     selection: {horizon: 400}

@@ -2,7 +2,7 @@
 # alpha = pi, from protocol_pendulum_swingup.yaml (no resets). The emulator's pendulum is the arm with 15 %
 # more mass and 20 % more Coulomb friction, so 3 V (0.0169 N m) is further still from lifting it straight
 # up (m g l = 0.026 N m). The settings are learn_arm_swingup.yaml's but for the plant, the input delay,
-# the physical check (the rig has no simulation model; scripts/rig.py judges its live runs by the same
+# the physical check (the rig has no simulation model; symrl_demos rig judges its live runs by the same
 # criterion: within 10 s, and stay within 0.1 rad), selection.check_top (the rig's figures in the README were
 # measured without it, 18 of 18 starts in three seeds after three online batches, whose relearns have the
 # acceptance rule's starts check) and the presets.

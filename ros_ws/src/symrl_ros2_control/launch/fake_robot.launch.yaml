@@ -5,7 +5,7 @@
 launch:
   - arg:
       name: policy
-      description: the policy.json the policy node runs (scripts/robot.py or learn writes it)
+      description: the policy.json the policy node runs (symrl_demos robot or learn writes it)
   - node:
       pkg: symrl_ros2_control
       exec: fake_robot
