@@ -2,8 +2,9 @@
 """What joint_bridge adds to the loop's latency (issue 28's target: at most 1 ms p99 each way).
 
   source scripts/env.sh
-  python scripts/bench_bridge.py              # 60 s each: ~1200 measurements and ~1200 commands
-  python scripts/bench_bridge.py --seconds 10
+  python benchmarks/bench_bridge.py              # 60 s each: ~1200 measurements and ~1200 commands
+  python benchmarks/bench_bridge.py --seconds 10
+  python benchmarks/bench_bridge.py --preset tiny # a smoke run: 2 s each
 
 The probe (this process) plays the robot: it publishes JointState at 100 Hz, stamped when sent, as
 joint_state_broadcaster would, and answers each measurement with a Command, as the policy would. It
@@ -37,6 +38,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from symrl_msgs.msg import Command, Measurement
 
+import common
 from symrl_common import control_path, node_main
 from symrl_common.processes import NodeDied, NodeGroup, executable, ros_args
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_ALL_QOS, MEASUREMENT_PUB_QOS
@@ -98,8 +100,8 @@ class Probe(Node):
 
 
 def figures(ms: np.ndarray) -> str:
-    p50, p99 = np.percentile(ms, [50, 99])
-    return f"p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {ms.max():.3f} ms over {len(ms)}"
+    s = common.spread(ms)
+    return f"p50 {s['p50_ms']:.3f} ms, p99 {s['p99_ms']:.3f} ms, max {s['max_ms']:.3f} ms over {s['n']}"
 
 
 class NullRelay(Node):
@@ -181,12 +183,14 @@ def measure(node_cmd: list[str], seconds: float) -> tuple[np.ndarray, np.ndarray
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seconds", type=float, default=60.0, help="seconds per node measured")
+    common.add_preset(ap)
+    ap.add_argument("--seconds", type=float, help="seconds per node measured (default 60; --preset tiny: 2)")
     ap.add_argument("--null-relay", action="store_true", help=argparse.SUPPRESS)  # run as the null relay node
-    args = ap.parse_args(argv)
+    args = common.sized(ap.parse_args(argv), {"seconds": 60.0}, {"seconds": 2.0})
     if args.null_relay:
         node_main.run(NullRelay, "null_relay")
         return 0
+    common.print_machine()
     bridge = [executable("symrl_ros2_control", "joint_bridge"),
               *ros_args(joints=["arm_joint"], outputs=["alpha"], continuous=["arm_joint"], plant="arm",
                         command_topic=COMMANDS, watchdog_s=10.0)]

@@ -2,7 +2,8 @@
 """The hopper's learnt policy against the paper's eq. (13) heuristic (issue: model learners), seed by seed.
 
   source scripts/env.sh
-  python scripts/bench_hopper.py --out /tmp/hopper [--seeds 0 1 2] [--preset story] [--bag BAG] [--jobs 2]
+  python benchmarks/bench_hopper.py --out /tmp/hopper [--seeds 0 1 2] [--preset story] [--bag BAG] [--jobs 2]
+  python benchmarks/bench_hopper.py --preset tiny [--bag BAG]   # a smoke run: seed 0, learn_hopper.yaml's tiny
 
 Per seed: the paper's hopper protocol recorded over ROS (plant_sim, excitation, recorder in lockstep;
 config/protocol_hopper.yaml; or one --bag for every seed), learn (config/learn_hopper.yaml at --preset),
@@ -20,8 +21,8 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from ament_index_python.packages import get_package_share_directory
 
+import common
 from symrl_learning.cli.collect import collect
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.pipeline.learn import learn
@@ -31,21 +32,21 @@ from symrl_plants.specs import HOPPER
 DURATION_S = 10.0
 
 
-def main() -> int:
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", required=True, type=Path)
-    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    ap.add_argument("--preset", default="story", help="a preset of learn_hopper.yaml; 'paper' for none")
+    ap.add_argument("--out", type=Path, help="where the runs write (required but with --preset tiny: a temporary one)")
+    common.add_seeds(ap)
+    common.add_preset(ap, "story", learn=True)
     ap.add_argument("--bag", type=Path, help="learn every seed from this bag instead of recording one per seed")
-    ap.add_argument("--jobs", type=int, default=2)
-    args = ap.parse_args()
-    if args.out.exists():
-        print(f"bench_hopper: {args.out} exists; choose another --out", file=sys.stderr)
+    common.add_jobs(ap)
+    args = common.sized(ap.parse_args(argv), {"seeds": [0, 1, 2]}, {"seeds": [0]})
+    if common.out_of(ap, args, "bench_hopper") is None:
         return 2
     if args.bag is not None and not (args.bag / "metadata.yaml").exists():
         print(f"bench_hopper: --bag {args.bag} is not a closed rosbag2 folder (no metadata.yaml)", file=sys.stderr)
         return 2
-    share = Path(get_package_share_directory("symrl_learning")) / "config"
+    common.print_machine()
+    share = common.config_dir()
     cfg = load_config(share / "learn_hopper.yaml", None if args.preset == "paper" else args.preset)
     if [list(x) for x in cfg.check_states] != [list(x) for x in HOPPER.starts] or cfg.check_duration_s != DURATION_S:
         print(f"bench_hopper: preset {args.preset}'s physical_check is not the paper's two starts over "

@@ -1,6 +1,7 @@
 """Latency of the driver on the emulator, measured against the emulator's true clock.
 
-    python -m symrl_pendulum_driver.bench_latency --seconds 30
+    python benchmarks/bench_latency.py --seconds 30
+    python benchmarks/bench_latency.py --preset tiny      # a smoke run: 3 s
 
 Starts an emulator and the installed driver, and a controller node that answers
 every measurement with a random level of the paper's 11 (like the real-rig
@@ -15,6 +16,9 @@ driver itself never uses that). Reports, p50 / p99 / max:
 - the driver's own device-to-publish figure from /diagnostics;
 - stamp error: Measurement.header.stamp minus the true sampling instant;
 - frame rate and lost frames.
+
+The figures are printed as JSON, then the target's line: every controller answer at the device well
+within the sample period (sample -> device p99 below Ts, 50 ms), so that it acts at the next tick.
 """
 
 from __future__ import annotations
@@ -33,10 +37,12 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from symrl_msgs.msg import Command, Measurement
 
+import common
 from symrl_common.processes import executable
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
+from symrl_pendulum_driver.side_channel import SideChannel
 
-from .side_channel import SideChannel
+TS_MS = 50.0  # the rig's sample period: an answer later than that misses the next tick
 
 
 def _pct(values, q):
@@ -51,9 +57,11 @@ def _summary(values_s):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seconds", type=float, default=30.0)
+    common.add_preset(ap)
+    ap.add_argument("--seconds", type=float, help="seconds measured (default 30; --preset tiny: 3)")
     ap.add_argument("--json", help="also write the figures here")
-    args = ap.parse_args(argv)
+    args = common.sized(ap.parse_args(argv), {"seconds": 30.0}, {"seconds": 3.0})
+    common.print_machine()
 
     work = tempfile.mkdtemp(prefix="pend-bench-")
     link, sock = os.path.join(work, "rig.tty"), os.path.join(work, "rig.sock")
@@ -131,6 +139,7 @@ def main(argv=None) -> int:
     steps = [s for _, s, _ in received]
     expected = steps[-1] - steps[0] + 1
     figures = dict(
+        machine=common.machine_line(),
         seconds=args.seconds,
         samples=len(steps),
         frame_rate_hz=(len(steps) - 1) / ((received[-1][0] - received[0][0]) / 1e9),
@@ -145,7 +154,10 @@ def main(argv=None) -> int:
     if args.json:
         with open(args.json, "w") as fh:
             fh.write(text + "\n")
-    return 0
+    p99 = figures["sample_to_device"]["p99_ms"]
+    ok = p99 < TS_MS
+    print(f"sample -> device p99 {p99:.2f} ms (target < Ts {TS_MS:g} ms: {'met' if ok else 'NOT met'})")
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

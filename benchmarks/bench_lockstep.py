@@ -10,8 +10,9 @@ on 2 cores a listener taking all of them used 0.3-0.4 ms of CPU per step,
 a third of the budget of the two nodes it measures.
 
   source scripts/env.sh
-  python scripts/bench_lockstep.py --plant hopper --steps 5000
-  python scripts/bench_lockstep.py --plant hopper --policy out/hopper/policy.json
+  python benchmarks/bench_lockstep.py --plant hopper --steps 5000
+  python benchmarks/bench_lockstep.py --plant hopper --policy out/hopper/policy.json
+  python benchmarks/bench_lockstep.py --preset tiny      # a smoke run: 500 steps
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from symrl_msgs.msg import Measurement
 
+import common
 from symrl_common.processes import executable as exe
 from symrl_plants.specs import spec_of
 
@@ -55,10 +57,12 @@ class Counter(Node):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--plant", default="hopper", choices=["arm", "hopper"])
-    ap.add_argument("--steps", type=int, default=5000)
+    common.add_preset(ap)
+    ap.add_argument("--steps", type=int, help="steps measured (default 5000; --preset tiny: 500)")
     ap.add_argument("--policy", help="policy.json: use the policy node as the controller")
     ap.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "77")))
-    args = ap.parse_args()
+    args = common.sized(ap.parse_args(), {"steps": 5000}, {"steps": 500})
+    common.print_machine()
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     os.environ.update(env)

@@ -4,8 +4,10 @@ adapted to an arm off nominal from closed-loop batches, judged on the changed pl
 starts (reach pi/4 within 5 s and stay).
 
   source scripts/env.sh
-  python scripts/bench_online.py --policy out/arm/learn/policy.json --bag out/arm/bag [--physics m=0.066]
-  python scripts/bench_online.py --from-nothing [--physics m=0.066]   # protocol_arm_short.yaml first
+  python benchmarks/bench_online.py --policy out/arm/learn/policy.json --bag out/arm/bag [--physics m=0.066]
+  python benchmarks/bench_online.py --from-nothing [--physics m=0.066]   # protocol_arm_short.yaml first
+  python benchmarks/bench_online.py --preset tiny    # a smoke run: from nothing, learn_arm.yaml's tiny preset,
+                                                     # 2.5 s episodes, two batches of one
 
 The loop is the online learner's (pipeline/online.py: relearn, accept), the collection its
 closed loop on the plant's simulation model: per batch, episodes of ``--episode-s`` from starts drawn
@@ -28,10 +30,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-from ament_index_python.packages import get_package_share_directory
 from rclpy.serialization import serialize_message
 from symrl_msgs.msg import Measurement
 
+import common
 from symrl_learning.core.policy import Greedy
 from symrl_learning.core.rollout import PhysicalPlant, rollout
 from symrl_learning.io.bags import BagWriter
@@ -104,7 +106,7 @@ def judge(plant, cfg, path):
     return sum(r.reached for r in res), float(np.median([r.steady_state_error for r in res]))
 
 
-def main() -> int:
+def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--policy", help="the nominal policy (e.g. the demo's)")
     ap.add_argument("--from-nothing", action="store_true", help="no policy: the short protocol "
@@ -112,12 +114,12 @@ def main() -> int:
                     "(its samples count toward --max-samples)")
     ap.add_argument("--bag", action="append", default=[], help="the recording it was learnt from (base bags)")
     ap.add_argument("--physics", action="append", default=[], help="KEY=VALUE of the changed plant (default m=0.066)")
-    ap.add_argument("--config", default=str(Path(get_package_share_directory("symrl_learning")) / "config" / "learn_arm.yaml"))
-    ap.add_argument("--preset", default="small")
-    ap.add_argument("--batch-samples", type=int, default=200)
+    ap.add_argument("--config", help="the learn config (default: symrl_learning's learn_arm.yaml)")
+    common.add_preset(ap, "small", learn=True)
+    ap.add_argument("--batch-samples", type=int, help="samples per batch (default 200; --preset tiny: 51)")
     ap.add_argument("--max-samples", type=int, help="closed-loop samples in all (default 600; --from-nothing: 1000 "
-                    "with the excitation)")
-    ap.add_argument("--episode-s", type=float, default=5.0)
+                    "with the excitation; --preset tiny: 500)")
+    ap.add_argument("--episode-s", type=float, help="seconds per episode (default 5; --preset tiny: 2.5)")
     ap.add_argument("--exploration", type=float, default=0.1)
     ap.add_argument("--rule", choices=DATA_RULES, default=OnlineSettings.data_rule)
     ap.add_argument("--recent-weight", type=float, default=OnlineSettings.recent_weight)
@@ -128,10 +130,25 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", help="write the curve here")
     ap.add_argument("--keep", metavar="DIR", help="keep the bags and candidates here (a new or empty directory)")
-    args = ap.parse_args()
+    return ap
+
+
+def parse_args(argv=None):
+    ap = parser()
+    args = ap.parse_args(argv)
+    if args.preset == common.TINY and not args.policy:
+        args.from_nothing = True
     if bool(args.policy) == bool(args.from_nothing):
         ap.error("give --policy (adaptation) or --from-nothing")
-    args.max_samples = args.max_samples or (1000 if args.from_nothing else 600)
+    args.config = args.config or str(common.config_dir() / "learn_arm.yaml")
+    return common.sized(args, {"batch_samples": 200, "episode_s": 5.0,
+                               "max_samples": 1000 if args.from_nothing else 600},
+                        {"batch_samples": 51, "episode_s": 2.5, "max_samples": 500}), ap
+
+
+def main(argv=None) -> int:
+    args, ap = parse_args(argv)
+    common.print_machine()
     cfg = load_config(args.config, args.preset)
     physics = parse_physics(cfg.plant, args.physics or ["m=0.066"])
     plant = spec_of(cfg.plant).simulator(**physics)

@@ -2,8 +2,9 @@
 """The offline pipeline measured (issue 4): ROS-recorded bag -> learn -> physical check.
 
   source scripts/env.sh
-  python scripts/bench_pipeline.py --plant arm                 # the paper's settings
-  python scripts/bench_pipeline.py --plant hopper --preset small --seed 3
+  python benchmarks/bench_pipeline.py --plant arm --out DIR      # the paper's settings
+  python benchmarks/bench_pipeline.py --plant hopper --preset small --seed 3 --out DIR
+  python benchmarks/bench_pipeline.py --preset tiny              # a smoke run: the config's tiny preset
 
 Records the paper's protocol through ROS (plant_sim + excitation + recorder),
 learns at the given preset (default: the paper's settings), and prints the
@@ -20,8 +21,8 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from ament_index_python.packages import get_package_share_directory
 
+import common
 from symrl_learning.cli.collect import collect
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.pipeline.learn import learn
@@ -41,10 +42,15 @@ def main():
     ap.add_argument("--preset", help="a preset of the config; default: the paper's settings")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--out", help="where it writes (required but with --preset tiny: a temporary folder)")
     ap.add_argument("--bag", help="reuse a recorded bag instead of recording one")
     args = ap.parse_args()
-    share = Path(get_package_share_directory("symrl_learning")) / "config"
+    if args.out is None:
+        if args.preset != common.TINY:
+            ap.error("--out is required")
+        args.out = str(common.temp_out("bench_pipeline_"))
+    common.print_machine()
+    share = common.config_dir()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()

@@ -12,8 +12,10 @@
    machine and once with the other cores loaded by busy processes.
 
   source scripts/env.sh
-  python scripts/bench_realtime.py --arm runs/arm/learn/policy.json \\
+  python benchmarks/bench_realtime.py --arm runs/arm/learn/policy.json \\
       [--hopper runs/hopper/policy.json] [--seconds 120] [--online-bag runs/arm/bag]
+  python benchmarks/bench_realtime.py --preset tiny    # a smoke run: 3 s a pass, 300 decisions timed, the
+                                                       # arm policy kept in symrl_learning's test data
 
 --online-bag adds a third pass: the online learner beside the loop, relearning
 batch after batch (issue: learning while controlling; target the same).
@@ -29,11 +31,15 @@ import time
 
 import numpy as np
 
+import common
 from symrl_common.processes import NodeGroup, executable, ros_args
 from symrl_learning.core.policy import decide
 from symrl_learning.core.window import RegressorWindow
 from symrl_learning.io.policy_file import load_policy
 from symrl_plants.specs import ARM, spec_of
+
+# --preset tiny's arm policy: one kept from a real demo run (symrl_learning's test data; its README says which).
+TINY_POLICY = common.ROOT / "ros_ws" / "src" / "symrl_learning" / "test" / "data" / "limit_cycle" / "current.json"
 
 
 def compute_times(path: str, n_steps: int) -> np.ndarray:
@@ -118,23 +124,29 @@ def ros_loop(policy: str, seconds: float, loaded_cores: int, online: list | None
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--arm", required=True, help="an arm policy.json")
+    common.add_preset(ap)
+    ap.add_argument("--arm", help="an arm policy.json (required but with --preset tiny: TINY_POLICY)")
     ap.add_argument("--hopper", help="a hopper policy.json")
-    ap.add_argument("--seconds", type=float, default=120.0, help="duration of each ROS run")
-    ap.add_argument("--steps", type=int, default=3000, help="decisions timed per policy")
+    ap.add_argument("--seconds", type=float, help="duration of each ROS run (default 120; --preset tiny: 3)")
+    ap.add_argument("--steps", type=int, help="decisions timed per policy (default 3000; --preset tiny: 300)")
     ap.add_argument("--online-bag", help="a third pass: the online learner relearns beside the loop from this "
                                          "base bag (the --arm policy's), batches of --online-batch samples")
     ap.add_argument("--online-batch", type=int, default=200)
     ap.add_argument("--online-out", default="/tmp/bench_realtime_online")
-    args = ap.parse_args()
+    args = common.sized(ap.parse_args(), {"seconds": 120.0, "steps": 3000}, {"seconds": 3.0, "steps": 300})
+    if args.arm is None:
+        if args.preset != common.TINY:
+            ap.error("--arm is required")
+        args.arm = str(TINY_POLICY)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    common.print_machine()
 
     print("policy compute per step (in-process, decide()):")
     for name, path in (("arm", args.arm), ("hopper", args.hopper)):
         if path:
-            t = compute_times(path, args.steps) * 1e3
-            p50, p99 = np.percentile(t, [50, 99])
-            print(f"  {name:6s} p50 {p50:.3f} ms  p99 {p99:.3f} ms  max {t.max():.3f} ms  "
+            s = common.spread(compute_times(path, args.steps) * 1e3)
+            p50, p99 = s["p50_ms"], s["p99_ms"]
+            print(f"  {name:6s} p50 {p50:.3f} ms  p99 {p99:.3f} ms  max {s['max_ms']:.3f} ms  "
                   f"(target p99 < 1 ms: {'met' if p99 < 1 else 'NOT met'})")
     cores = max(1, (os.cpu_count() or 2) - 1)
     passes = [("idle", 0, None), (f"{cores} other core(s) loaded", cores, None)]
@@ -149,10 +161,10 @@ def main():
                                      batch_samples=args.online_batch)]))
     for label, load, online in passes:
         lat, misses, n, missing, diag = ros_loop(args.arm, args.seconds, load, online)
-        lat_ms = lat * 1e3
-        p50, p99 = np.percentile(lat_ms, [50, 99])
+        s = common.spread(lat * 1e3)
+        p50, p99 = s["p50_ms"], s["p99_ms"]
         print(f"ROS realtime loop, arm Ts {ARM.ts} s, {args.seconds:.0f} s, {label}: {n} steps, latency "
-              f"p50 {p50:.2f} ms p99 {p99:.2f} ms max {lat_ms.max():.2f} ms, deadline misses {misses} "
+              f"p50 {p50:.2f} ms p99 {p99:.2f} ms max {s['max_ms']:.2f} ms, deadline misses {misses} "
               f"(target p99 < 5 ms, no misses: {'met' if p99 < 5 and misses == 0 else 'NOT met'})")
         if online:
             hist = os.path.join(out, "online.jsonl")

@@ -2,8 +2,10 @@
 """Scale-out of learning (issue: Dask): the same artifacts from one core or a cluster, and what it costs.
 
   source scripts/env.sh
-  python scripts/bench_scaleout.py --out /tmp/scaleout            # records three arm bags first
-  python scripts/bench_scaleout.py --out DIR --bag B0 --bag B1 --bag B2 [--preset demo] [--skip-paper]
+  python benchmarks/bench_scaleout.py --out /tmp/scaleout            # records three arm bags first
+  python benchmarks/bench_scaleout.py --out DIR --bag B0 --bag B1 --bag B2 [--preset demo] [--skip-paper]
+  python benchmarks/bench_scaleout.py --preset tiny [--bag B0]       # a smoke run: learn_arm.yaml's tiny, one
+                                                                     # round at 1 worker, steps 1b, 3 and 4 left out
 
 1. the arm at the ``demo`` preset on one bag with the embedded engine at 1 and
    2 jobs and with Dask (a LocalCluster started by learn, ``--scheduler
@@ -32,15 +34,12 @@ import os
 import statistics
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
-import yaml
-from ament_index_python.packages import get_package_share_directory
 
+import common
 from symrl_common.processes import executable
-from symrl_learning.io.yamlfile import load_yaml_text
 
 ARTIFACTS = ("model.json", "policy.json", "value_functions.jsonl")
 
@@ -137,15 +136,15 @@ def task_seconds(summary) -> tuple[list[float], list[float]]:
     return [t for ts in runs["model_run_s"].values() for t in ts], [f["seconds"] for f in runs["value_iteration_runs"]]
 
 
-def interleaved_rounds(bag, cfg, preset, out, repeat) -> dict[str, dict]:
+def interleaved_rounds(bag, cfg, preset, out, repeat, counts=(1, 2)) -> dict[str, dict]:
     """Step 1: the four engines, one after another, ``repeat`` rounds; the first round's runs by name."""
     # Rounds interleave the engines so that a slow spell of the shared machine falls on all of them. The
     # machine's speed drifts by up to 40 % within minutes (an embedded learn took 107.6 s, and 148-153 s ten
     # minutes later; with 0 % steal), so the runs compared with each other run one right after the other, and
     # the order goes forward and back (e1 d1 e2 d2, then d2 e2 d1 e1): over an even number of rounds a steady drift
     # falls on both engines alike. The figures are medians over rounds.
-    engines = (("embedded 1", ["--jobs", "1"]), ("dask 1", ["--scheduler", "local:1"]),
-               ("embedded 2", ["--jobs", "2"]), ("dask 2", ["--scheduler", "local:2"]))
+    engines = tuple(engine for n in counts for engine in ((f"embedded {n}", ["--jobs", str(n)]),
+                                                          (f"dask {n}", ["--scheduler", f"local:{n}"])))
     rounds: dict[str, list] = {name: [] for name, _ in engines}
     for k in range(repeat):
         for name, engine in (engines if k % 2 == 0 else engines[::-1]):
@@ -163,7 +162,7 @@ def interleaved_rounds(bag, cfg, preset, out, repeat) -> dict[str, dict]:
     print(f"same bytes ({', '.join(ARTIFACTS)}) in all {len(every)} runs: "
           f"{all(same_bytes(ref, r['out']) for r in every)}")
     print("median wall over " + f"{repeat} round(s): " + ", ".join(f"{n} {w:.1f} s" for n, w in wall.items()))
-    for n in (1, 2):
+    for n in counts:
         e, d = wall[f"embedded {n}"], wall[f"dask {n}"]
         pairs = [100 * (dr["wall_s"] / er["wall_s"] - 1)
                  for er, dr in zip(rounds[f"embedded {n}"], rounds[f"dask {n}"])]
@@ -172,12 +171,12 @@ def interleaved_rounds(bag, cfg, preset, out, repeat) -> dict[str, dict]:
     # This machine's speed drifts by up to 2x over minutes (measured 2026-12-17: the same value-iteration run
     # 13 s and 25 s in one learn): the tasks' own times, pooled over all rounds, show whether a slower wall
     # time is the engine's cost inside the tasks or a slow spell.
-    for n in (1, 2):
+    for n in counts:
         for k, what in ((0, "model runs"), (1, "value-iteration runs")):
             e, d = (statistics.median(t for r in rounds[f"{eng} {n}"] for t in task_seconds(r["summary"])[k])
                     for eng in ("embedded", "dask"))
             print(f"median {what} at {n} worker(s): embedded {e:.1f} s, Dask {d:.1f} s ({100 * (d / e - 1):+.1f} %)")
-    for eng in ("embedded", "dask"):
+    for eng in ("embedded", "dask") if set(counts) >= {1, 2} else ():
         sp = wall[f"{eng} 1"] / wall[f"{eng} 2"]
         print(f"{eng}: 2 workers {sp:.2f}x faster than 1 (target >= 1.8x)")
     return runs
@@ -208,29 +207,40 @@ def side_by_side(bag, cfg, preset, out, pairs) -> None:
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--out", help="where the runs write (required but with --preset tiny: a temporary folder)")
     ap.add_argument("--bag", action="append", default=[], help="arm bags (three; default: record them)")
-    ap.add_argument("--preset", default="demo")
+    common.add_preset(ap, "demo", learn=True)
     ap.add_argument("--skip-paper", action="store_true", help="leave out step 4 (about 6 minutes)")
     ap.add_argument("--skip-growth", action="store_true", help="leave out step 3 (about 4 minutes)")
-    ap.add_argument("--repeat", type=int, default=2, help="rounds of the four runs of step 1 (medians; even: "
-                    "forward and back)")
-    ap.add_argument("--pairs", type=int, default=2, help="pairs of step 1b (embedded 1 and Dask 1 at the same time)")
-    args = ap.parse_args()
+    ap.add_argument("--repeat", type=int, help="rounds of the four runs of step 1 (medians; even: "
+                    "forward and back; default 2, --preset tiny: 1)")
+    ap.add_argument("--pairs", type=int, help="pairs of step 1b (embedded 1 and Dask 1 at the same time; default 2, "
+                    "--preset tiny: 0)")
+    args = common.sized(ap.parse_args(), {"repeat": 2, "pairs": 2}, {"repeat": 1, "pairs": 0})
+    tiny = args.preset == common.TINY
+    if tiny:
+        args.skip_growth = args.skip_paper = True
+    if args.out is None:
+        if not tiny:
+            ap.error("--out is required")
+        args.out = str(common.temp_out("bench_scaleout_"))
     if args.repeat < 1 and not (args.skip_growth and args.skip_paper):
         ap.error("steps 3 and 4 compare with step 1's runs: with --repeat 0, give --skip-growth and --skip-paper")
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    share = Path(get_package_share_directory("symrl_learning")) / "config"
+    common.print_machine()
+    share = common.config_dir()
     cfg = share / "learn_arm.yaml"
     bags = [Path(b) for b in args.bag]
     if not bags:
         from symrl_learning.cli.collect import collect
 
-        bags = [collect(out / f"rec{s}", "arm", share / "protocol_arm.yaml", "arm_paper", s) for s in range(3)]
+        bags = [collect(out / f"rec{s}", "arm", share / "protocol_arm.yaml", "arm_paper", s)
+                for s in range(1 if args.skip_growth else 3)]
     print(f"bags: {[str(b) for b in bags]}; preset {args.preset}; {os.cpu_count()} cores", flush=True)
 
-    runs = interleaved_rounds(bags[0], cfg, args.preset, out, args.repeat) if args.repeat > 0 else {}
+    counts = (1,) if tiny else (1, 2)
+    runs = interleaved_rounds(bags[0], cfg, args.preset, out, args.repeat, counts) if args.repeat > 0 else {}
 
     if args.pairs > 0:
         side_by_side(bags[0], cfg, args.preset, out, args.pairs)
@@ -246,10 +256,7 @@ def main():
 
     if not args.skip_paper:
         # Paper-size tasks: 2 model runs and 2 value-iteration runs at the paper's settings.
-        doc = load_yaml_text(cfg.read_text())
-        doc["presets"] = {"probe": {"model": {"n_runs": 2}, "value": {"n_runs": 2}}}
-        probe_cfg = Path(tempfile.mkdtemp()) / "learn_arm_probe.yaml"
-        probe_cfg.write_text(yaml.safe_dump(doc))
+        probe_cfg = common.with_preset(cfg, "probe", {"model": {"n_runs": 2}, "value": {"n_runs": 2}})
         paper = run_learn(bags[:1], probe_cfg, "probe", out / "paper_tasks", ["--jobs", "2"])
         # The same tasks on Dask's workers: a worker process there holds Dask too (the memory target is per worker).
         paper_dask = run_learn(bags[:1], probe_cfg, "probe", out / "paper_tasks_dask", ["--scheduler", "local:2"])

@@ -18,9 +18,11 @@ min per run; with --peers also pyoperon, pysindy (a library of the same
 functions) and plain least squares on the same rows, with each peer's RMSE,
 time, and the ratio of SNGP's time-to-that-RMSE to the peer's time.
 
-  python scripts/bench_sngp.py                       # paper settings: 30 runs x 30000 generations
-  python scripts/bench_sngp.py --runs 4 --generations 3000 --jobs 2 --peers
-  python scripts/bench_sngp.py --nguyen [--seeds 3] [--jobs 2]
+  python benchmarks/bench_sngp.py                       # paper settings: 30 runs x 30000 generations
+  python benchmarks/bench_sngp.py --runs 4 --generations 3000 --jobs 2 --peers
+  python benchmarks/bench_sngp.py --nguyen [--seeds 3] [--jobs 2]
+  python benchmarks/bench_sngp.py --preset tiny [--nguyen]   # a smoke run: the arm, 2 runs x 200 generations
+                                                             # (--nguyen: N1 and N8, one seed)
 
 --nguyen: exact forms instead. The twelve Nguyen problems as published (Uy et al. 2011,
 "Semantically-based crossover in genetic programming", Genetic Programming and Evolvable
@@ -42,6 +44,7 @@ import time
 
 import numpy as np
 
+import common
 from symrl_learning.core.narx import Episode, NarxLayout, build_dataset
 from symrl_learning.report.paper import PAPER as PAPER_FIGURES
 from symrl_learning.report.progress import progress_bar
@@ -274,8 +277,9 @@ def nguyen_fit(name: str, seed: int) -> dict:
 def nguyen_main(args) -> dict:
     from concurrent.futures import ProcessPoolExecutor
 
-    jobs = [(name, seed) for seed in range(args.seeds) for name in NGUYEN]
-    print(f"Nguyen 1-12, {args.seeds} seeds, F = {{{' '.join(NGUYEN_SET)}}}, default SNGPRegressor, "
+    names = [n for n in NGUYEN if n in args.nguyen_problems.split(",")]
+    jobs = [(name, seed) for seed in range(args.seeds) for name in names]
+    print(f"Nguyen {', '.join(names)}, {args.seeds} seeds, F = {{{' '.join(NGUYEN_SET)}}}, default SNGPRegressor, "
           f"{args.jobs} worker(s)", flush=True)
     with ProcessPoolExecutor(max(1, args.jobs)) as pool, progress_bar("nguyen fits", len(jobs)) as bar:
         futures = [pool.submit(nguyen_fit, name, seed) for name, seed in jobs]
@@ -284,16 +288,18 @@ def nguyen_main(args) -> dict:
             fits.append(fut.result())
             bar.update(1)
     print(f"\n{'problem':8s} {'form':28s} " + " ".join(f"{'seed ' + str(s):>20s}" for s in range(args.seeds)))
-    for name, (form, *_rest) in NGUYEN.items():
-        cells = [f for f in fits if f["problem"] == name]
+    for name in names:
+        form, cells = NGUYEN[name][0], [f for f in fits if f["problem"] == name]
         print(f"{name:8s} {form:28s} " + " ".join(
             f"{c['relative_rmse']:9.1e} {c['cpu_seconds']:5.1f}s {'ok' if c['recovered'] else '--':>3s}" for c in cells))
     per_seed = [sum(f["recovered"] for f in fits if f["seed"] == s) for s in range(args.seeds)]
-    every = [n for n in NGUYEN if all(f["recovered"] for f in fits if f["problem"] == n)]
+    every = [n for n in names if all(f["recovered"] for f in fits if f["problem"] == n)]
     slowest = max(f["cpu_seconds"] for f in fits)
-    missed = [n for n in NGUYEN if n not in every]
-    print(f"\nrecovered (relative RMSE <= {EXACT:g} on 1000 fresh points) per seed: {per_seed} of 12; "
-          f"in every seed: {len(every)} of 12 (target >= 10); missed in some seed: {', '.join(missed) or 'none'}")
+    missed = [n for n in names if n not in every]
+    target = 10 if len(names) == len(NGUYEN) else len(names)  # at least 10 of the 12; of a few named: all
+    print(f"\nrecovered (relative RMSE <= {EXACT:g} on 1000 fresh points) per seed: {per_seed} of {len(names)}; "
+          f"in every seed: {len(every)} of {len(names)} (target >= {target}); "
+          f"missed in some seed: {', '.join(missed) or 'none'}")
     print(f"slowest fit {slowest:.1f} s of CPU (target <= {NGUYEN_SECONDS:g} s); median "
           f"{float(np.median([f['cpu_seconds'] for f in fits])):.1f} s")
     for f in fits:
@@ -304,12 +310,13 @@ def nguyen_main(args) -> dict:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--problems", default="arm,hopper_y1,hopper_y2")
-    ap.add_argument("--runs", type=int, default=30)
-    ap.add_argument("--generations", type=int, default=30000, help="generations per climb (paper: 30000)")
-    ap.add_argument("--epoch-length", type=int, default=1000)
+    common.add_preset(ap)
+    ap.add_argument("--problems", help="default arm,hopper_y1,hopper_y2; --preset tiny: arm")
+    ap.add_argument("--runs", type=int, help="default 30; --preset tiny: 2")
+    ap.add_argument("--generations", type=int, help="generations per climb (paper and default: 30000; tiny: 200)")
+    ap.add_argument("--epoch-length", type=int, help="default 1000; --preset tiny: 100")
     ap.add_argument("--climbs", type=int, default=2, help="climbs per epoch (authors: 2)")
-    ap.add_argument("--population", type=int, default=500)
+    ap.add_argument("--population", type=int, help="default 500; --preset tiny: 100")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                     help="any other SNGPRegressor parameter (repeatable), e.g. --param n_transformed=20")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (results do not depend on it)")
@@ -320,8 +327,14 @@ def main(argv=None):
     ap.add_argument("--peer-runs", type=int, default=3, help="Operon runs (seeds) per problem")
     ap.add_argument("--out", help="write all figures as JSON here")
     ap.add_argument("--nguyen", action="store_true", help="the Nguyen exact-form benchmarks instead (see above)")
-    ap.add_argument("--seeds", type=int, default=3, help="--nguyen: seeds per problem (default 3)")
-    args = ap.parse_args(argv)
+    ap.add_argument("--seeds", type=int, help="--nguyen: seeds per problem (default 3; --preset tiny: 1)")
+    ap.add_argument("--nguyen-problems", help="--nguyen: which, comma-separated (default all 12; tiny: N1,N8)")
+    args = common.sized(ap.parse_args(argv),
+                        {"problems": "arm,hopper_y1,hopper_y2", "runs": 30, "generations": 30000,
+                         "epoch_length": 1000, "population": 500, "seeds": 3, "nguyen_problems": ",".join(NGUYEN)},
+                        {"problems": "arm", "runs": 2, "generations": 200, "epoch_length": 100, "population": 100,
+                         "seeds": 1, "nguyen_problems": "N1,N8"})
+    common.print_machine()
     if args.nguyen:
         results = nguyen_main(args)
         if args.out:

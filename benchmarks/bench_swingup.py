@@ -3,7 +3,9 @@
 straight up, to the upright alpha = pi, the angle wrapped.
 
   source scripts/env.sh
-  python scripts/bench_swingup.py --out /tmp/swingup [--seeds 0 1 2] [--preset demo] [--jobs 2]
+  python benchmarks/bench_swingup.py --out /tmp/swingup [--seeds 0 1 2] [--preset demo] [--jobs 2]
+  python benchmarks/bench_swingup.py --preset tiny     # a smoke run: seed 0, learn_arm.yaml's tiny sizes on the
+                                                       # swing-up config, a 90 x 61 grid
 
 Per seed: the swing-up protocol recorded over ROS (plant_sim, excitation, recorder in lockstep;
 config/protocol_arm_swingup.yaml), learn (config/learn_arm_swingup.yaml), and the selected policy on the
@@ -29,14 +31,15 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from ament_index_python.packages import get_package_share_directory
 
+import common
 from symrl_learning.cli.collect import collect, episode_samples
 from symrl_learning.core.optimal import Grid, GridOptimum
 from symrl_learning.core.window import RegressorWindow
 from symrl_learning.io.excitation_protocol import load_protocol
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.io.policy_file import load_policy
+from symrl_learning.io.yamlfile import load_yaml_text
 from symrl_learning.pipeline.evaluation import evaluate_starts
 from symrl_learning.pipeline.learn import learn
 from symrl_learning.report.tables import markdown_table
@@ -54,19 +57,29 @@ def grid_of(text: str) -> Grid:
     return Grid(a, v)
 
 
-def main() -> int:
+def swingup_config(share: Path, preset: str):
+    """learn_arm_swingup.yaml at ``preset`` ('paper': none); 'tiny', which it has not, is learn_arm.yaml's."""
+    config = share / "learn_arm_swingup.yaml"
+    if preset == common.TINY:
+        tiny = load_yaml_text((share / "learn_arm.yaml").read_text())["presets"][common.TINY]
+        config = common.with_preset(config, common.TINY, tiny)
+    return load_config(config, None if preset == "paper" else preset)
+
+
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", required=True, type=Path)
-    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    ap.add_argument("--preset", default="demo", help="a preset of learn_arm_swingup.yaml; 'paper' for none")
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--grid", type=grid_of, default=Grid(), help="the DP grid, ANGLESxVELOCITIES (360x241)")
-    args = ap.parse_args()
-    if args.out.exists():
-        print(f"bench_swingup: {args.out} exists; choose another --out", file=sys.stderr)
+    ap.add_argument("--out", type=Path, help="where the runs write (required but with --preset tiny: a temporary one)")
+    common.add_seeds(ap)
+    common.add_preset(ap, "demo", learn=True)
+    common.add_jobs(ap)
+    ap.add_argument("--grid", type=grid_of, help="the DP grid, ANGLESxVELOCITIES (default 360x241; tiny: 90x61)")
+    args = common.sized(ap.parse_args(argv), {"seeds": [0, 1, 2], "grid": Grid()},
+                        {"seeds": [0], "grid": Grid(90, 61)})
+    if common.out_of(ap, args, "bench_swingup") is None:
         return 2
-    share = Path(get_package_share_directory("symrl_learning")) / "config"
-    cfg = load_config(share / "learn_arm_swingup.yaml", None if args.preset == "paper" else args.preset)
+    common.print_machine()
+    share = common.config_dir()
+    cfg = swingup_config(share, args.preset)
     plant = make_plant("arm")
     n = int(round(DURATION_S / plant.ts))
     t0 = time.perf_counter()

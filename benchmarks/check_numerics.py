@@ -2,9 +2,10 @@
 """Same bytes on every machine: the same fit, learn run and online relearn under each BLAS kernel and
 numpy SIMD setting this machine can run, compared file by file.
 
-  python scripts/check_numerics.py                      the arm, preset tiny (about 1 min on 2 cores)
-  python scripts/check_numerics.py --preset demo        the README's default preset (about 20 min)
-  python scripts/check_numerics.py --bags BASE BATCH    your own two bags of the arm protocol
+  python benchmarks/check_numerics.py                      the arm, preset tiny (about 1 min on 2 cores)
+  python benchmarks/check_numerics.py --preset demo        the README's default preset (about 20 min)
+  python benchmarks/check_numerics.py --bags BASE BATCH    your own two bags of the arm protocol
+  python benchmarks/check_numerics.py --coretypes Nehalem  fewer settings (here 4): a quicker smoke run
 
 Each setting runs in a process of its own, because OpenBLAS reads OPENBLAS_CORETYPE and numpy reads
 NPY_DISABLE_CPU_FEATURES when they load. The settings: the machine's defaults; each OPENBLAS_CORETYPE
@@ -23,13 +24,14 @@ import argparse
 import hashlib
 import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+
+import common
 
 CORETYPES = ("Haswell", "Zen", "SkylakeX", "CooperLake", "SapphireRapids", "Sandybridge", "Nehalem", "Core2",
              "Prescott")
@@ -72,18 +74,6 @@ def runnable_coretypes(coretypes=CORETYPES) -> list[str]:
                 continue
             out.append(c)
     return out
-
-
-def machine() -> str:
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{model}, {os.cpu_count()} cores"
 
 
 # ------------------------------------------------------------------ worker (one setting, one process)
@@ -151,7 +141,7 @@ def record_bags(work: Path, seed: int) -> tuple[Path, Path]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--preset", default="tiny", help="learn_arm.yaml preset (default tiny)")
+    common.add_preset(ap, "tiny", learn=True)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--bags", nargs=2, type=Path, metavar=("BASE", "BATCH"), help="two arm bags (default: recorded)")
     ap.add_argument("--coretypes", type=lambda v: tuple(v.split(",")), default=CORETYPES,
@@ -164,12 +154,13 @@ def main(argv=None) -> int:
     if args.worker is not None:
         print(json.dumps(worker(*args.bags, args.preset, args.seed, args.worker)))
         return 0
+    common.print_machine()
     with tempfile.TemporaryDirectory(prefix="symrl-numerics-") as tmp:
         work = args.work or Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
         base, batch = args.bags if args.bags else record_bags(work, args.seed)
         todo = settings(args.coretypes)
-        print(f"{machine()}; preset {args.preset}, seed {args.seed}; {len(todo)} settings, {args.jobs} at a time",
+        print(f"{common.machine()}; preset {args.preset}, seed {args.seed}; {len(todo)} settings, {args.jobs} at a time",
               flush=True)
         with ThreadPoolExecutor(max(1, args.jobs)) as pool:
             futures = [pool.submit(run_setting, name, env, base, batch, args.preset, args.seed, work)
@@ -185,7 +176,7 @@ def main(argv=None) -> int:
     print(f"{len(kernels)} BLAS kernels seen ({'; '.join(kernels)}), {len(results)} settings: "
           + ("the same bytes in every file compared" if not differ else f"DIFFERENT: {', '.join(differ)}"))
     if args.json:
-        args.json.write_text(json.dumps({"machine": machine(), "preset": args.preset, "seed": args.seed,
+        args.json.write_text(json.dumps({"machine": common.machine(), "preset": args.preset, "seed": args.seed,
                                          "results": results, "differ": differ}, indent=1))
     return 1 if differ else 0
 

@@ -1,4 +1,4 @@
-"""Same bytes on every machine (scripts/check_numerics.py at preset tiny): a default SNGP fit, a learn run on
+"""Same bytes on every machine (benchmarks/check_numerics.py at preset tiny): a default SNGP fit, a learn run on
 the arm and an online relearn, each under the machine's defaults, every other OpenBLAS core type this CPU
 runs, and numpy's SIMD dispatch switched off, give identical model dicts, model.json, policy.json,
 value_functions.jsonl, candidate policy and populations.json. Before the search's arithmetic was pinned
@@ -18,7 +18,7 @@ def test_every_blas_kernel_and_simd_setting_gives_the_same_bytes(tmp_path, simul
     simulated_bag(base, "arm", PROTOCOL, 0)
     simulated_bag(batch, "arm", PROTOCOL, 1)
     out = tmp_path / "numerics.json"
-    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "check_numerics.py"), "--bags", str(base), str(batch),
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "check_numerics.py"), "--bags", str(base), str(batch),
                            "--preset", "tiny", "--work", str(tmp_path / "work"), "--json", str(out)],
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode in (0, 1), proc.stderr[-3000:]

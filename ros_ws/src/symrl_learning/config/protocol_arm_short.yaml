@@ -1,6 +1,6 @@
 # A short arm protocol for starting from nothing (learning while controlling): the paper's
 # three parts shrunk to 396 samples, about a fifth of its 1900 (scripts/demo.sh --online
-# --from-nothing, scripts/bench_online.py --from-nothing).
+# --from-nothing, benchmarks/bench_online.py --from-nothing).
 format: symrl.protocol/1
 name: arm_short
 plant: arm
