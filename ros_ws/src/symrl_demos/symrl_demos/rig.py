@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 import time
 from dataclasses import dataclass
@@ -228,9 +227,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--port", help="a real rig's serial port; default: start the emulator")
     ap.add_argument("--task", choices=sorted(TASKS), default="paper",
                     help="paper: to pi/4 over [-5, 5] V (default); swingup: [-3, 3] V to the upright")
-    ap.add_argument("--preset", default="demo", help="preset of the task's learn config ('paper': its own settings)")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    story.add_learn_args(ap, "the task's learn config")
     ap.add_argument("--control-s", type=float, default=10.0, help="seconds of live control per start")
     ap.add_argument("--online", type=int, default=0, metavar="N",
                     help="then N batches of learning while controlling, before the live runs (step 2b)")

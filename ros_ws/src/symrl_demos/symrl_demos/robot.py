@@ -19,7 +19,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
@@ -61,9 +60,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--bridge-params", help="joint_bridge's params file (default: the shipped one, for fake_robot)")
     ap.add_argument("--robot-arg", action="append", default=[], metavar="NAME:=VALUE",
                     help="a fake_robot parameter (repeatable), e.g. physics:=[m=0.066]")
-    ap.add_argument("--preset", default="demo", help="preset of learn_arm_robot.yaml ('paper': its own settings)")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    story.add_learn_args(ap, "learn_arm_robot.yaml")
     ap.add_argument("--free", type=int, default=16, help="free runs of the learnt policy")
     ap.add_argument("--rest-s", type=float, default=3.0, help="seconds of safe input before each free run")
     ap.add_argument("--duration", type=float, default=10.0, help="seconds per free run")

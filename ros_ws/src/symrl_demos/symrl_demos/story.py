@@ -4,6 +4,7 @@ ends when one of its nodes dies or Ctrl-C comes."""
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 import time
@@ -28,6 +29,13 @@ def say(msg: str) -> None:
 def note(prog: str, msg: str) -> None:
     """A progress line on stderr, ``[prog] msg``."""
     print(f"[{prog}] {msg}", file=sys.stderr, flush=True)
+
+
+def add_learn_args(ap: argparse.ArgumentParser, config: str) -> None:
+    """--preset (of ``config``; 'paper': its own settings), --seed and --jobs, as rig and robot take them."""
+    ap.add_argument("--preset", default="demo", help=f"preset of {config} ('paper': its own settings)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
 
 
 def config_dir() -> Path:
