@@ -7,7 +7,7 @@ starts (reach pi/4 within 5 s and stay).
   python benchmarks/bench_online.py --policy out/arm/learn/policy.json --bag out/arm/bag [--physics m=0.066]
   python benchmarks/bench_online.py --from-nothing [--physics m=0.066]   # protocol_arm_short.yaml first
   python benchmarks/bench_online.py --preset tiny    # a smoke run: from nothing, learn_arm.yaml's tiny preset,
-                                                     # 2.5 s episodes, two batches of one
+                                                     # 2.5 s episodes, one batch of one
 
 The loop is the online learner's (pipeline/online.py: relearn, accept), the collection its
 closed loop on the plant's simulation model: per batch, episodes of ``--episode-s`` from starts drawn
@@ -118,7 +118,7 @@ def parser() -> argparse.ArgumentParser:
     common.add_preset(ap, "small", learn=True)
     ap.add_argument("--batch-samples", type=int, help="samples per batch (default 200; --preset tiny: 51)")
     ap.add_argument("--max-samples", type=int, help="closed-loop samples in all (default 600; --from-nothing: 1000 "
-                    "with the excitation; --preset tiny: 500)")
+                    "with the excitation; --preset tiny: 450)")
     ap.add_argument("--episode-s", type=float, help="seconds per episode (default 5; --preset tiny: 2.5)")
     ap.add_argument("--exploration", type=float, default=0.1)
     ap.add_argument("--rule", choices=DATA_RULES, default=OnlineSettings.data_rule)
@@ -143,7 +143,7 @@ def parse_args(argv=None):
     args.config = args.config or str(common.config_dir() / "learn_arm.yaml")
     return common.sized(args, {"batch_samples": 200, "episode_s": 5.0,
                                "max_samples": 1000 if args.from_nothing else 600},
-                        {"batch_samples": 51, "episode_s": 2.5, "max_samples": 500}), ap
+                        {"batch_samples": 51, "episode_s": 2.5, "max_samples": 450}), ap
 
 
 def main(argv=None) -> int:

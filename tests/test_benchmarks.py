@@ -5,7 +5,8 @@ The figures of a tiny run say nothing about the targets (a smoke run of seconds,
 machine): what is asserted is that each bench still runs to its end and measures. Where a bench records a
 bag over ROS before it learns, the bag here is the one the plant's simulation model writes without ROS
 (conftest's simulated_bag), bit for bit what plant_sim in lockstep records; bench_pipeline and
-bench_swingup still record theirs over ROS.
+bench_swingup still record theirs over ROS. check_numerics, the last of benchmarks/, has its own test at its tiny
+preset (tests/test_numerics.py: every setting, a minute or two), not repeated here.
 """
 
 from __future__ import annotations
@@ -46,11 +47,13 @@ def figure(text: str, pattern: str, low: float, high: float, group: int = 1) -> 
     return value
 
 
+@pytest.mark.ros
 def test_bench_lockstep(ros_domain):
     out = bench("bench_lockstep.py")
-    figure(out, rf"{NUMBER} steps/s \({NUMBER}x real time at Ts 0.05 s\); target >= 1000 steps/s", 10, 1e6)
+    figure(out, rf"{NUMBER} steps/s \({NUMBER}x real time at Ts {NUMBER} s\); target >= 1000 steps/s", 10, 1e6)
 
 
+@pytest.mark.ros
 def test_bench_bridge(ros_domain):
     out = bench("bench_bridge.py", ok=(0, 1))  # 1: over its target, on a loaded machine
     assert "(target p99 <= 1.0 ms)" in out and ("within target" in out or "OVER TARGET" in out), out
@@ -59,12 +62,14 @@ def test_bench_bridge(ros_domain):
     figure(out, rf"null relay\s+p50 {NUMBER} ms, p99 {NUMBER} ms, max .*; p99 ratio {NUMBER}", 0.0, 1e4, group=3)
 
 
+@pytest.mark.ros
 def test_bench_latency(ros_domain):
     out = bench("bench_latency.py", ok=(0, 1))
     figure(out, rf"^sample -> device p99 {NUMBER} ms \(target < Ts 50 ms: (met|NOT met)\)", 0.0, 1000.0)
     figure(out, rf'"frame_rate_hz": {NUMBER}', 15.0, 25.0)  # the rig's 20 Hz
 
 
+@pytest.mark.ros
 def test_bench_realtime(ros_domain):
     out = bench("bench_realtime.py")
     figure(out, rf"^  arm    p50 {NUMBER} ms  p99 {NUMBER} ms  max .*\(target p99 < 1 ms: (met|NOT met)\)",
@@ -76,6 +81,7 @@ def test_bench_realtime(ros_domain):
         assert int(steps) >= 3 and 0.0 < float(p99) < 1000.0, loops
 
 
+@pytest.mark.ros
 def test_bench_pipeline(ros_domain):
     out = bench("bench_pipeline.py")
     # learn's summary: best and median validation RMSE beside the paper's 4.43e-3 / 1.02e-2
@@ -104,6 +110,7 @@ def test_bench_hopper(tmp_path, simulated_bag):
     figure(out, rf"^median gain per start: \[.*?\] {NUMBER} %", -1e4, 1e4)
 
 
+@pytest.mark.ros
 def test_bench_swingup(ros_domain):
     out = bench("bench_swingup.py")
     best = figure(out, rf"^optimum \(DP on a 90 x 61 grid .*\): mean return {NUMBER} over 200 steps", -1e4, 0.0)
@@ -118,7 +125,7 @@ def test_bench_online():
     m = re.search(r"^16/16 (?:after (\d+) samples|not reached within (\d+) samples \(best (\d+)/16\)).*"
                   r"\(target: 16/16 within 1000 samples in all\)", out, re.MULTILINE)
     assert m, out
-    assert 396 <= int(m.group(1) or m.group(2)) <= 500, m.group(0)
+    assert 396 <= int(m.group(1) or m.group(2)) <= 450, m.group(0)
 
 
 def test_bench_scaleout(tmp_path, simulated_bag):
@@ -127,9 +134,3 @@ def test_bench_scaleout(tmp_path, simulated_bag):
     assert re.search(r"same bytes \(model.json, policy.json, value_functions.jsonl\) in all 2 runs: True", out), out
     figure(out, rf"^Dask overhead at 1 worker\(s\): {NUMBER} % \(target <= 5 %\)", -90.0, 1000.0)
 
-
-def test_check_numerics(tmp_path, simulated_bag):
-    base = simulated_bag(tmp_path / "base", "arm", CONFIG / "protocol_arm.yaml", 0)
-    batch = simulated_bag(tmp_path / "batch", "arm", CONFIG / "protocol_arm.yaml", 1)
-    out = bench("check_numerics.py", "--bags", str(base), str(batch), "--coretypes", "Nehalem")
-    figure(out, r"^(\d+) BLAS kernels seen \(.*\), 4 settings: the same bytes in every file compared", 2, 2)
