@@ -3,6 +3,10 @@
 ROS isolation: each test that builds a ROS graph gets a ROS_DOMAIN_ID no other
 process on this machine holds (an flock'ed file per domain), with discovery
 kept on localhost, so concurrent test runs never hear each other.
+
+Markers (pytest.ini): a test that claims a ROS domain (ros_domain, ros_domain_module, or
+rclpy_context, which takes ros_domain) is marked ``ros`` here, whatever its module's marks:
+``scripts/test.sh --fast`` (``-m "not ros and not slow"``) leaves it out.
 """
 
 from __future__ import annotations
@@ -19,6 +23,16 @@ DOMAIN_RANGE = range(10, 60)
 # discovery caches (DDS leases last seconds); reuse it only after a pause.
 COOLDOWN_S = 30.0
 _LOCK_DIR = os.path.join(tempfile.gettempdir(), "symrl-ros-domains")
+
+
+ROS_FIXTURES = frozenset({"ros_domain", "ros_domain_module"})
+
+
+def pytest_collection_modifyitems(items):
+    """Mark ``ros`` every test whose fixtures (with theirs) claim a ROS domain."""
+    for item in items:
+        if ROS_FIXTURES.intersection(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.ros)
 
 
 def _claim_domain():

@@ -29,6 +29,7 @@ import threading
 import time
 from pathlib import Path
 
+import common
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -38,7 +39,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from symrl_msgs.msg import Command, Measurement
 
-import common
 from symrl_common import control_path, node_main
 from symrl_common.processes import NodeDied, NodeGroup, executable, ros_args
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_ALL_QOS, MEASUREMENT_PUB_QOS

@@ -20,11 +20,11 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import common
 import numpy as np
 
-import common
-from symrl_learning.cli.collect import collect
 from symrl_learning.io.learn_config import load_config
+from symrl_learning.pipeline.collect import collect
 from symrl_learning.pipeline.learn import learn
 from symrl_learning.report.tables import markdown_table
 from symrl_plants.specs import HOPPER
@@ -48,7 +48,8 @@ def main(argv=None) -> int:
     common.print_machine()
     share = common.config_dir()
     cfg = load_config(share / "learn_hopper.yaml", None if args.preset == "paper" else args.preset)
-    if [list(x) for x in cfg.check_states] != [list(x) for x in HOPPER.starts] or cfg.check_duration_s != DURATION_S:
+    if [list(x) for x in cfg.check.initial_states] != [list(x) for x in HOPPER.starts] or \
+            cfg.criterion.duration_s != DURATION_S:
         print(f"bench_hopper: preset {args.preset}'s physical_check is not the paper's two starts over "
               f"{DURATION_S:g} s", file=sys.stderr)
         return 2

@@ -33,11 +33,11 @@ import sys
 import tempfile
 import time
 
+import common
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from symrl_msgs.msg import Command, Measurement
 
-import common
 from symrl_common.processes import executable
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 from symrl_pendulum_driver.side_channel import SideChannel

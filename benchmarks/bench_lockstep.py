@@ -26,12 +26,12 @@ import tempfile
 import time
 from pathlib import Path
 
+import common
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from symrl_msgs.msg import Measurement
 
-import common
 from symrl_common.processes import executable as exe
 from symrl_plants.specs import spec_of
 

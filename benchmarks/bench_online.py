@@ -29,11 +29,11 @@ import tempfile
 import time
 from pathlib import Path
 
+import common
 import numpy as np
 from rclpy.serialization import serialize_message
 from symrl_msgs.msg import Measurement
 
-import common
 from symrl_learning.core.policy import Greedy
 from symrl_learning.core.rollout import PhysicalPlant, rollout
 from symrl_learning.io.bags import BagWriter
@@ -100,9 +100,7 @@ def excite(path: Path, plant, protocol: Path, seed: int) -> int:
 
 
 def judge(plant, cfg, path):
-    res, _ = evaluate_starts(plant, load_policy(path).policy, cfg.check_states, cfg.check_duration_s,
-                             cfg.check_tolerance, cfg.check_reach_within_s, plant_delay=cfg.input_delay,
-                             start_at_rest=cfg.check_start_at_rest)
+    res, _ = evaluate_starts(plant, load_policy(path).policy, cfg.check.initial_states, cfg.criterion)
     return sum(r.reached for r in res), float(np.median([r.steady_state_error for r in res]))
 
 

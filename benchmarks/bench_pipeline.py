@@ -21,10 +21,10 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-
 import common
-from symrl_learning.cli.collect import collect
+
 from symrl_learning.io.learn_config import load_config
+from symrl_learning.pipeline.collect import collect
 from symrl_learning.pipeline.learn import learn
 from symrl_learning.report.summary import learn_summary
 

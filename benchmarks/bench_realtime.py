@@ -29,9 +29,9 @@ import os
 import sys
 import time
 
+import common
 import numpy as np
 
-import common
 from symrl_common.processes import NodeGroup, executable, ros_args
 from symrl_learning.core.policy import decide
 from symrl_learning.core.window import RegressorWindow

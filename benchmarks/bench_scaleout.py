@@ -37,8 +37,8 @@ import sys
 import time
 from pathlib import Path
 
-
 import common
+
 from symrl_common.processes import executable
 
 ARTIFACTS = ("model.json", "policy.json", "value_functions.jsonl")
@@ -233,7 +233,7 @@ def main():
     cfg = share / "learn_arm.yaml"
     bags = [Path(b) for b in args.bag]
     if not bags:
-        from symrl_learning.cli.collect import collect
+        from symrl_learning.pipeline.collect import collect
 
         bags = [collect(out / f"rec{s}", "arm", share / "protocol_arm.yaml", "arm_paper", s)
                 for s in range(1 if args.skip_growth else 3)]

@@ -42,9 +42,9 @@ import json
 import math
 import time
 
+import common
 import numpy as np
 
-import common
 from symrl_learning.core.narx import Episode, NarxLayout, build_dataset
 from symrl_learning.report.paper import PAPER as PAPER_FIGURES
 from symrl_learning.report.progress import progress_bar

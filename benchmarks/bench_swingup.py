@@ -30,16 +30,16 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import common
 import numpy as np
 
-import common
-from symrl_learning.cli.collect import collect, episode_samples
 from symrl_learning.core.optimal import Grid, GridOptimum
 from symrl_learning.core.window import RegressorWindow
 from symrl_learning.io.excitation_protocol import load_protocol
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.io.policy_file import load_policy
 from symrl_learning.io.yamlfile import load_yaml_text
+from symrl_learning.pipeline.collect import collect, episode_samples
 from symrl_learning.pipeline.evaluation import evaluate_starts
 from symrl_learning.pipeline.learn import learn
 from symrl_learning.report.tables import markdown_table
@@ -58,13 +58,11 @@ def grid_of(text: str) -> Grid:
 
 
 def swingup_config(share: Path, preset: str):
-    """learn_arm_swingup.yaml at ``preset`` ('paper': none); 'tiny', which it has not, is learn_arm.yaml's, with
-    selection.check_top off: at these sizes (2 runs x 4 iterations, all of them in its top 20) check_top
-    failed on a V-function's model dict (ModelDictError: features: missing), symrl_learning's to fix."""
+    """learn_arm_swingup.yaml at ``preset`` ('paper': none); 'tiny', which it has not, is learn_arm.yaml's (its
+    selection.check_top stays: at these sizes every V-function, V_0 = 0 too, is among its top 20)."""
     config = share / "learn_arm_swingup.yaml"
     if preset == common.TINY:
         tiny = load_yaml_text((share / "learn_arm.yaml").read_text())["presets"][common.TINY]
-        tiny["selection"] = {**tiny.get("selection", {}), "check_top": 0}
         config = common.with_preset(config, common.TINY, tiny)
     return load_config(config, None if preset == "paper" else preset)
 
@@ -87,7 +85,7 @@ def main(argv=None) -> int:
     n = int(round(DURATION_S / plant.ts))
     t0 = time.perf_counter()
     optimum = GridOptimum(plant, cfg.reward, cfg.actions, n, args.grid)
-    wait = RegressorWindow.warmup(cfg.layout, cfg.input_delay, cfg.check_start_at_rest)
+    wait = RegressorWindow.warmup(cfg.layout, cfg.input_delay, cfg.criterion.start_at_rest)
     best = optimum.runs(ARM.starts, wait)
     print(f"optimum (DP on a {args.grid.n_angle} x {args.grid.n_velocity} grid of angle x velocity, "
           f"{time.perf_counter() - t0:.1f} s): mean return {best.mean_return:.2f} over {n} steps "
@@ -101,8 +99,7 @@ def main(argv=None) -> int:
         bag = collect(out, "arm", protocol, "arm_swingup", seed)
         learn([bag], replace(cfg, seed=seed), out / "learn", args.jobs)
         results, _ = evaluate_starts(plant, load_policy(out / "learn" / "policy.json").policy, ARM.starts,
-                                     DURATION_S, cfg.check_tolerance, cfg.check_reach_within_s,
-                                     start_at_rest=cfg.check_start_at_rest)
+                                     replace(cfg.criterion, duration_s=DURATION_S, input_delay=0))
         returns = np.array([r.cumulative_reward for r in results])
         per_seed[seed] = returns
         reached = sum(r.reached for r in results)

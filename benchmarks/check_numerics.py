@@ -130,7 +130,7 @@ def compare(results: list[dict]) -> list[str]:
 def record_bags(work: Path, seed: int) -> tuple[Path, Path]:
     from ament_index_python.packages import get_package_share_directory
 
-    from symrl_learning.cli.collect import collect
+    from symrl_learning.pipeline.collect import collect
 
     share = Path(get_package_share_directory("symrl_learning")) / "config"
     print("recording two bags of the arm protocol (plant_sim lockstep, excitation, recorder) ...", flush=True)

@@ -87,7 +87,12 @@ def machine_line() -> str:
 
 
 def print_machine() -> None:
+    """The machine line; and symrl_learning's log on stderr as ``[learn] ...`` lines, as the learn command
+    shows it (the library adds no handler of its own)."""
     print(machine_line(), flush=True)
+    from symrl_learning.report.progress import log_to_stderr
+
+    log_to_stderr("learn")
 
 
 # ------------------------------------------------------------------ arguments

@@ -1,12 +1,36 @@
 #!/usr/bin/env bash
-# The test command of the README: sets up if needed, then runs the whole suite.
-#   scripts/test.sh [pytest args...]
+# The test command of the README (and of CI, .ci/run): sets up if needed, checks the code with
+# ruff (ruff.toml), then runs the whole suite; fails if either fails.
+#   scripts/test.sh [pytest args...]          ruff, then every test
+#   scripts/test.sh --fast [pytest args...]   no ruff; only the tests marked neither ros nor slow
+#                                             (pytest.ini: -m "not ros and not slow"), in under 2 minutes
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
+fast=0
+args=()
+for arg in "$@"; do
+  if [[ "$arg" == "--fast" ]]; then fast=1; else args+=("$arg"); fi
+done
 scripts/setup.sh
 # shellcheck disable=SC1091
 source scripts/env.sh
 # Keep discovery on this host: concurrent runs on the machine never hear us.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-exec python -m pytest -q -p no:cacheprovider "$@" ros_ws/src/*/test tests
+if [[ $fast == 1 ]]; then
+  exec python -m pytest -q -p no:cacheprovider -m "not ros and not slow" ${args[@]+"${args[@]}"} \
+    ros_ws/src/*/test tests
+fi
+lint=0
+python -m ruff check --no-cache . || lint=$?
+status=0
+# Two workers, a test module each at a time (pytest-xdist, --dist loadfile: a module's fixtures are set up
+# once): most of the suite waits on real-time ROS loops with a core idle. Each ROS graph has its own domain
+# (conftest.py), so the workers never hear each other.
+python -m pytest -q -p no:cacheprovider -n 2 --dist loadfile ${args[@]+"${args[@]}"} ros_ws/src/*/test tests \
+  || status=$?
+if [[ $status == 0 && $lint != 0 ]]; then
+  echo "[test] ruff check failed (see above; 'ruff check --fix .' fixes what it can)" >&2
+  status=$lint
+fi
+exit $status

@@ -46,9 +46,9 @@ CONFIG = ROOT / "ros_ws" / "src" / "symrl_learning" / "config"
 
 @pytest.fixture(scope="module")
 def hopper_story(ros_domain_module, tmp_path_factory):
-    from symrl_learning.pipeline.collect import collect
     from symrl_learning.cli.evaluate import evaluate
     from symrl_learning.core.criterion import Criterion
+    from symrl_learning.pipeline.collect import collect
 
     out = tmp_path_factory.mktemp("hopper")
     bag = collect(out, "hopper", CONFIG / "protocol_hopper.yaml", "hopper_paper", seed=0)

@@ -14,9 +14,8 @@ import re
 import select
 import signal
 import subprocess
-import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -27,10 +26,10 @@ from symrl_msgs.msg import Command
 
 from symrl_common.processes import executable
 from symrl_common.qos import COMMAND_QOS
-from symrl_learning.pipeline.collect import episode_samples
 from symrl_learning.core.narx import split_episodes
 from symrl_learning.io.bags import read_measurements
 from symrl_learning.io.excitation_protocol import load_protocol
+from symrl_learning.pipeline.collect import episode_samples
 from symrl_learning.pipeline.data import check_episodes
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -45,17 +45,18 @@ import os
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from symrl_common.processes import NodeGroup, executable, ros_args
-from symrl_learning.cli.collect import collect
-from symrl_learning.cli.evaluate import evaluate
-from symrl_learning.core.window import RegressorWindow
-from symrl_learning.report.summary import learn_summary, online_table, results_table
-from symrl_plants.specs import ARM, make_plant
-
 from symrl_demos import story
 from symrl_demos.story import say
+from symrl_learning.cli.evaluate import evaluate
+from symrl_learning.core.criterion import Criterion
+from symrl_learning.core.window import RegressorWindow
+from symrl_learning.pipeline.collect import collect
+from symrl_learning.report.summary import learn_summary, online_table, results_table
+from symrl_plants.specs import ARM, make_plant
 
 # task: (protocol, learn config, protocol name)
 TASKS = {"paper": ("protocol_arm.yaml", "learn_arm.yaml", "arm_paper"),
@@ -151,12 +152,9 @@ def nominal_story(args, out: Path, share: Path):
     say(f"3. learning ({'paper settings' if preset is None else 'preset ' + preset})")
     cfg, summary = story.learn_from([bag], share / config, preset, args.seed, out / "learn", args.jobs)
     say("4. controlling plant_sim with the policy node from the 16 initial states (ROS, lockstep)")
-    results, _, eval_dir, plant = evaluate(out / "learn" / "policy.json", "arm", engine="ros",
-                                           mode="lockstep", duration_s=10.0, out=out / "evaluate",
-                                           tolerance=cfg.check_tolerance,
-                                           reach_within_s=cfg.check_reach_within_s,
-                                           start_at_rest=cfg.check_start_at_rest)
-    return bag, cfg, summary, (results, eval_dir, plant)
+    done = evaluate(out / "learn" / "policy.json", "arm", "ros", replace(cfg.criterion, duration_s=10.0),
+                    out=out / "evaluate")
+    return bag, cfg, summary, (done.results, done.out, done.plant)
 
 
 def print_results(args, out: Path, bag: Path, cfg, summary, results, eval_dir, plant, t0: float) -> None:
@@ -176,7 +174,7 @@ def print_results(args, out: Path, bag: Path, cfg, summary, results, eval_dir, p
 def optimum_line(cfg, results) -> str:
     """The policy's mean return beside the task's optimum (DP on the arm's true state, same starts, and the
     controller's first inputs safe where it waits for its window: core/optimal.py)."""
-    wait = RegressorWindow.warmup(cfg.layout, cfg.input_delay, cfg.check_start_at_rest)
+    wait = RegressorWindow.warmup(cfg.layout, cfg.input_delay, cfg.criterion.start_at_rest)
     mean = sum(r.cumulative_reward for r in results) / len(results)
     return "\n" + story.optimum_line(make_plant("arm"), cfg, [r.initial_state for r in results],
                                      int(round(10.0 / ARM.ts)), mean,
@@ -200,16 +198,16 @@ def online(out: Path, policy: Path, bag: Path, share: Path, physics: str, t0: fl
         print(f"demo: --online needs a nominal policy and its bag: {policy}, {bag}", file=sys.stderr)
         return 2
     say(f"6. learning while controlling: the arm with {physics} (realtime), from {policy}")
-    before, _, _, _ = evaluate(policy, "arm", engine="pure", duration_s=10.0, physics=[physics],
-                               out=out / "online_nominal_on_changed")
+    before = evaluate(policy, "arm", "pure", Criterion(duration_s=10.0), physics=[physics],
+                      out=out / "online_nominal_on_changed").results
     say(f"   the starting policy on the changed arm: {sum(r.reached for r in before)} of 16 starts")
     if not learn_while_controlling(out, policy, bag, share, physics):
         return 1
     history, current = story.online_outcome(out / "online", policy)
     print(f"\n## Learning while controlling: arm with {physics}, from {start}\n")
     print(online_table(history, on_plant="candidate on the changed arm"))
-    results, _, _, _ = evaluate(current, "arm", engine="pure", duration_s=10.0, physics=[physics],
-                                out=out / "online" / "evaluate")
+    results = evaluate(current, "arm", "pure", Criterion(duration_s=10.0), physics=[physics],
+                       out=out / "online" / "evaluate").results
     print(f"\nThe policy running at the end ({current.name}) on the changed arm:\n")
     print(results_table(results, "arm"))
     print(f"\nonline history: {out / 'online' / 'online.jsonl'}; candidates: {out / 'online' / 'policies'}/\n"

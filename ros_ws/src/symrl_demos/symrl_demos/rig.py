@@ -40,6 +40,8 @@ from pathlib import Path
 import numpy as np
 
 from symrl_common.processes import NodeDied, NodeGroup, executable, ros_args
+from symrl_demos import story
+from symrl_learning.core.criterion import Criterion
 from symrl_learning.core.rollout import Rollout
 from symrl_learning.io.excitation_protocol import load_protocol
 from symrl_learning.io.jsonfile import write_json_atomic
@@ -50,8 +52,6 @@ from symrl_learning.report.summary import learn_summary, online_table
 from symrl_learning.report.tables import markdown_table
 from symrl_pendulum_driver.emulated_device import EmulatorParams, emulated_physics
 from symrl_plants.specs import PENDULUM, make_plant
-
-from symrl_demos import story
 
 # --task: (learn config, excitation protocol), both in symrl_learning's config folder, and the seconds within
 # which a live run must reach the reference (and stay within TOLERANCE): the paper's 5, the swing-up's 10 (the
@@ -165,7 +165,7 @@ def online(group, policy_path: Path, bag: Path, config: Path, preset: str, out: 
 def rows(loaded, runs, tolerance, reach_s):
     res = []
     for alpha0, run in runs:
-        r = judge(PENDULUM, loaded.policy, [[alpha0, 0.0]], run, tolerance, reach_s)[0]
+        r = judge(PENDULUM, loaded.policy, [[alpha0, 0.0]], run, Criterion(tolerance=tolerance, reach_within_s=reach_s))[0]
         res.append({"alpha0": alpha0, "alpha_first": float(run.y[0, 0, 0]), "settle_time": r.settle_time,
                     "steady_state_error": r.steady_state_error, "cumulative_reward": r.cumulative_reward,
                     "reached": r.reached})

@@ -26,13 +26,14 @@ from pathlib import Path
 from ament_index_python.packages import get_package_share_directory
 
 from symrl_common.processes import NodeGroup, executable
+from symrl_demos import story
 from symrl_learning.cli.evaluate import evaluate
+from symrl_learning.core.criterion import Criterion
 from symrl_learning.io.excitation_protocol import load_protocol
 from symrl_learning.io.jsonfile import write_json_atomic
+from symrl_learning.pipeline.evaluation import RosRun
 from symrl_learning.report.summary import learn_summary
 from symrl_plants.specs import ARM
-
-from symrl_demos import story
 
 REACH_S, TOLERANCE = 5.0, 0.1  # the paper's criterion (section III-B)
 
@@ -95,9 +96,9 @@ def run(args, out: Path) -> int:
                                       None if args.preset == "paper" else args.preset, args.seed, out / "learn",
                                       args.jobs)
         story.note("robot", f"4. {args.free} free runs through the bridge")
-        results, _, _, _ = evaluate(out / "learn" / "policy.json", "arm", "ros", "realtime", args.duration, TOLERANCE,
-                                    REACH_S, out=out / "evaluate", attach=True, free_runs=args.free,
-                                    rest_s=args.rest_s)
+        criterion = Criterion(duration_s=args.duration, tolerance=TOLERANCE, reach_within_s=REACH_S)
+        results = evaluate(out / "learn" / "policy.json", "arm", "ros", criterion, out=out / "evaluate",
+                           ros=RosRun(mode="realtime", attach=True, free_runs=args.free, rest_s=args.rest_s)).results
     report(out, summary, results, t0)
     return 0
 

@@ -18,6 +18,7 @@ from symrl_learning.core.optimal import GridOptimum
 from symrl_learning.io.learn_config import load_config
 from symrl_learning.pipeline.learn import learn
 from symrl_learning.pipeline.online import read_history, running_policy
+from symrl_learning.report.progress import log_to_stderr
 
 STORY_ERRORS = (NodeDied, TimeoutError)
 
@@ -75,6 +76,7 @@ def learn_from(bags: list[Path], config: Path, preset: str | None, seed: int, ou
     """(the config, learn's summary): the learn config at ``preset`` (None: its own settings) with ``seed``,
     learnt from ``bags`` into ``out``."""
     cfg = replace(load_config(config, preset), seed=seed)
+    log_to_stderr("learn")  # learn's progress lines, as the learn command shows them
     return cfg, learn(bags, cfg, out, jobs)
 
 

@@ -120,6 +120,7 @@ def _linear(coef):
     return SymbolicExpression(tuple(parse(f"x{i}", 4) for i in range(4)), tuple(coef), 0.0, NAMES)
 
 
+@pytest.mark.slow
 def test_compare_runs_every_learner_to_a_policy_on_the_same_split(simulated_bag, tmp_path, capsys):
     from pathlib import Path
 

@@ -29,6 +29,7 @@ def riccati(a=A, b=B, q=Q, r=R, gamma=GAMMA):
     return p
 
 
+@pytest.mark.slow
 def test_value_iteration_converges_to_the_lqr_value():
     layout = NarxLayout(("y",), 1, 1)
     model = linear_model()

@@ -146,7 +146,7 @@ class ArmPlant(Plant):
     R: float = 9.5  # Ohm
     g: float = 9.81  # m s^-2
     m: float = 0.055  # kg
-    l: float = 0.042  # m
+    l: float = 0.042  # m  # noqa: E741 (the paper's symbol for the arm's length)
     b: float = 1.94e-5  # N m s rad^-1
     K: float = 0.0536  # N m A^-1
     c: float = 8.5e-4  # kg m^2 s^-2 (Coulomb friction)

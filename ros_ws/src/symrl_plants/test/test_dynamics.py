@@ -120,6 +120,7 @@ def one_step_errors(plant_name, substeps, x0, inputs, ref_substeps):
     return np.abs(np.array(errs))
 
 
+@pytest.mark.slow
 def test_default_substeps_are_well_below_model_rmse():
     """The default sub-steps, measured against a 1000-sub-step reference."""
     rng = np.random.default_rng(7)

@@ -39,10 +39,10 @@ from pathlib import Path
 
 import numpy as np
 
-from symrl_learning.io.jsonfile import ArtifactError, write_json_atomic
-from symrl_learning.io.policy_file import check_policy_fits, load_policy
 from symrl_learning.core.criterion import Criterion
 from symrl_learning.core.rollout import Rollout
+from symrl_learning.io.jsonfile import ArtifactError, write_json_atomic
+from symrl_learning.io.policy_file import check_policy_fits, load_policy
 from symrl_learning.pipeline.evaluation import RosRun, evaluate_starts, judge
 from symrl_learning.report.metrics import StartResult
 from symrl_learning.report.paper import is_paper_task

@@ -29,10 +29,10 @@ from __future__ import annotations
 
 import math
 
+from symrl_common.numbers import is_finite_number
 from symrl_learning.core.model import SymbolicModel
 from symrl_learning.core.narx import LayoutError, NarxLayout
 from symrl_learning.io.jsonfile import ArtifactError, read_json, write_json_atomic
-from symrl_common.numbers import is_finite_number
 from symrl_learning.sngp.model import ModelDictError, SymbolicExpression
 
 MODEL_FORMAT = "symrl.model/1"

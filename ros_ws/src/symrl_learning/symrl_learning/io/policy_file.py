@@ -27,12 +27,12 @@ from pathlib import Path
 
 import numpy as np
 
+from symrl_common.numbers import is_finite_number
 from symrl_learning.core.narx import NarxLayout
 from symrl_learning.core.policy import GreedyPolicy
 from symrl_learning.core.reward import RewardError, parse_reward
 from symrl_learning.core.value_inputs import ValueFunction, ValueInputs
 from symrl_learning.io.jsonfile import ArtifactError, read_json, write_json_atomic
-from symrl_common.numbers import is_finite_number
 from symrl_learning.io.model_file import model_from_dict, model_to_dict, read_expression
 from symrl_learning.sngp.model import SymbolicExpression
 from symrl_plants.specs import spec_of

@@ -35,7 +35,6 @@ from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 from symrl_common.services import PatientCall
 from symrl_learning.io.excitation_protocol import ExcitationProtocolError, load_protocol
 
-
 PARAMS = (
     Param("protocol", "", "path of a symrl.protocol/1 YAML (required)"),
     Param("seed", -1, "overrides the protocol's seed when >= 0", low=-1),

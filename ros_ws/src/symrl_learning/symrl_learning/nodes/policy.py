@@ -48,7 +48,6 @@ from symrl_learning.core.window import RegressorWindow
 from symrl_learning.io.jsonfile import ArtifactError
 from symrl_learning.io.policy_file import check_policy_fits, load_policy
 
-
 PARAMS = (
     Param("policy", "", "path of a symrl.policy/1 file (required)"),
     Param("plant", "", "the plant it controls (arm, hopper, pendulum); empty: trust the file. A policy for "

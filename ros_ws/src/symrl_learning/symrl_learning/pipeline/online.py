@@ -42,8 +42,8 @@ from symrl_learning.io.jsonfile import ArtifactError
 from symrl_learning.io.learn_config import LearnConfig
 from symrl_learning.io.policy_file import load_policy, policy_to_dict, save_policy
 from symrl_learning.io.populations_file import differing_settings, load_populations, save_populations
-from symrl_learning.pipeline.evaluation import evaluate_starts
 from symrl_learning.pipeline.data import model_data, read_bag
+from symrl_learning.pipeline.evaluation import evaluate_starts
 from symrl_learning.pipeline.process_model import fit_process_model, model_search
 from symrl_learning.pipeline.stages import LearnError
 from symrl_learning.pipeline.value_search import reached_on_model, search_value, symbolic_score

@@ -24,7 +24,7 @@ needs, nor a worker of learn (it searches with search.Search).
 
 import importlib
 
-from . import kernels  # first: it keeps numba from vectorising sin and cos with SVML (see there)
+from . import kernels  # noqa: F401 (first: it keeps numba from vectorising sin and cos with SVML, see there)
 from .expression import ExpressionError, parse, to_text
 from .functions import ARM_SET, FUNCTIONS, HOPPER_SET, resolve_function_set
 from .model import ModelDictError, SymbolicExpression
