@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The test command of the README (and of CI, .ci/run): sets up if needed, checks the code with
 # ruff (ruff.toml), then runs the whole suite; fails if either fails.
-#   scripts/test.sh [pytest args...]          ruff, then every test
+#   scripts/test.sh [pytest args...]          ruff, then every test (on two workers, the serial ones after)
 #   scripts/test.sh --fast [pytest args...]   no ruff; only the tests marked neither ros nor slow
 #                                             (pytest.ini: -m "not ros and not slow"), in under 2 minutes
 set -euo pipefail
@@ -26,9 +26,14 @@ python -m ruff check --no-cache . || lint=$?
 status=0
 # Two workers, a test module each at a time (pytest-xdist, --dist loadfile: a module's fixtures are set up
 # once): most of the suite waits on real-time ROS loops with a core idle. Each ROS graph has its own domain
-# (conftest.py), so the workers never hear each other.
-python -m pytest -q -p no:cacheprovider -n 2 --dist loadfile ${args[@]+"${args[@]}"} ros_ws/src/*/test tests \
-  || status=$?
+# (conftest.py), so the workers never hear each other. The tests marked serial judge a real-time loop by
+# its timing and run afterwards, alone.
+python -m pytest -q -p no:cacheprovider -n 2 --dist loadfile -m "not serial" ${args[@]+"${args[@]}"} \
+  ros_ws/src/*/test tests || status=$?
+serial=0
+python -m pytest -q -p no:cacheprovider -m serial ${args[@]+"${args[@]}"} ros_ws/src/*/test tests || serial=$?
+# 5: no test selected (arguments that leave none of the serial ones)
+if [[ $status == 0 && $serial != 0 && $serial != 5 ]]; then status=$serial; fi
 if [[ $status == 0 && $lint != 0 ]]; then
   echo "[test] ruff check failed (see above; 'ruff check --fix .' fixes what it can)" >&2
   status=$lint

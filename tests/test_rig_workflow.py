@@ -21,7 +21,9 @@ import pytest
 from symrl_learning.io.bags import read_custom_data, read_measurements
 from symrl_learning.io.policy_file import load_policy
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+# serial: each run must begin where the emulator let go of its start, which a loaded machine delays (a second
+# worker beside it moved one first sample 0.14 rad).
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.serial]
 
 ROOT = Path(__file__).resolve().parents[1]
 STARTS, CONTROL_S = 4, 6.0

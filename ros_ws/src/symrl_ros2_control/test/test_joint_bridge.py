@@ -83,6 +83,13 @@ class Probe:
             assert time.monotonic() < end, f"timed out waiting for {what}"
             self.executor.spin_once(timeout_sec=0.005)
 
+    def hear_samples_of(self, measurements) -> None:
+        """Spin until the robot's samples behind ``measurements`` are heard too: the probe hears a sample and the
+        bridge's measurement of it on two topics, and under load the measurement can come first."""
+        last = stamp(measurements[-1])
+        self.spin_until(lambda: any(stamp(js) >= last for js in self.joint_states), 5.0,
+                        "the robot's samples of the last measurements")
+
     def close(self) -> None:
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
@@ -110,8 +117,9 @@ def test_measurements_are_the_robots_own_samples_on_the_ts_grid(graph_a):
     group, _, probe = graph_a
     probe.measurements.clear()
     probe.spin_for(2.0, group)
-    meas = probe.measurements
+    meas = list(probe.measurements)
     assert len(meas) >= 35  # 40 expected in 2 s
+    probe.hear_samples_of(meas)
     steps = np.array([m.step for m in meas])
     assert np.all(np.diff(steps) == 1)
     stamps = np.array([stamp(m) for m in meas])
@@ -217,7 +225,8 @@ def test_joint_state_commands_and_timer_sampling(ros_domain, tmp_path):
             probe.answer = None
             fwd = [m for _, m in probe.forwarded if list(m.effort) == [2.0]]
             assert fwd and all(list(m.name) == ["arm_joint"] and not m.position for m in fwd)
-            meas = probe.measurements
+            meas = list(probe.measurements)
+            probe.hear_samples_of(meas)
             robot_samples = {round(stamp(js), 6): js for js in probe.joint_states}
             for m in meas[-20:]:  # the robot's samples, its stamps; velocities as extra outputs
                 js = robot_samples[round(stamp(m), 6)]

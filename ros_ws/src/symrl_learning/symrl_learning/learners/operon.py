@@ -7,7 +7,7 @@ variable names), split into its top-level additive terms, and those terms'
 coefficients are refitted by least squares in float64 (learners/least_squares):
 the same linear head SNGP puts on its features, so the result is an ordinary
 SymbolicExpression. Settings as Operon's authors would choose them for errors
-of 1e-3 and below (scripts/bench_sngp.py says why): epsilon 1e-12, the rmse
+of 1e-3 and below (benchmarks/bench_sngp.py says why): epsilon 1e-12, the rmse
 objective, ten local-search iterations.
 """
 

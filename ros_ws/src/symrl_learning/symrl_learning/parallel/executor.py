@@ -103,7 +103,7 @@ class ExecutorError(RuntimeError):
 # the statistical profiler samples every thread's stack every 10 ms, the event loop checks its own
 # health every 20 ms, the system monitor samples psutil every 500 ms, the memory monitor every 100 ms.
 # Each wake takes the GIL from a run that is numpy calls on small arrays. Measured at the arm's demo
-# preset (scripts/bench_scaleout.py): with the defaults, Dask cost 26 % (1 worker) and 40 % (2) of wall
+# preset (benchmarks/bench_scaleout.py): with the defaults, Dask cost 26 % (1 worker) and 40 % (2) of wall
 # time against the embedded engine; with the profiler off, 14 % and 27 %; with the slower ticks below,
 # a run's own CPU time still 10-25 % above the same run inline.
 #
@@ -113,7 +113,7 @@ class ExecutorError(RuntimeError):
 # with `perf stat` on one value-iteration run of the arm's demo preset (2026-12-17): 18.3 s and 51 000 page
 # faults as it is, 22.4 s and 794 000 page faults with the nanny's variable. Dask sets it so that freed
 # memory goes back to the system; a value-iteration worker here stays flat at about 290 MB without it
-# (scripts/bench_scaleout.py prints each worker's peak). None unsets it (Dask's own convention), and the
+# (benchmarks/bench_scaleout.py prints each worker's peak). None unsets it (Dask's own convention), and the
 # nanny's other variables (one BLAS thread per worker) stay.
 #
 # These settings change no result; they go to LocalCluster's workers (local:N); workers started by hand
