@@ -18,6 +18,9 @@ from symrl_common import control_path
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 from symrl_plants.specs import make_plant
 
+# serial (pytest.ini): judged by real-time timing, so scripts/test.sh runs it alone, not beside a second worker.
+pytestmark = pytest.mark.serial
+
 
 def test_spin_serves_the_subscription_under_the_lock_and_the_timers_beside_it(rclpy_context):
     node = Node("served", context=rclpy_context)

@@ -27,6 +27,9 @@ from symrl_common.processes import NodeGroup, ros_args
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_PUB_QOS
 from symrl_learning.io import live_json
 
+# serial (pytest.ini): judged by real-time timing, so scripts/test.sh runs it alone, not beside a second worker.
+pytestmark = pytest.mark.serial
+
 RATE_HZ = 20.0
 STEPS = 200  # 10 s at 20 Hz: 99 % leaves 2 samples to lose
 NAN_STEP = 50  # its y is NaN: served as null

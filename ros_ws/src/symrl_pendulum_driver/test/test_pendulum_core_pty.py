@@ -9,6 +9,9 @@ import pytest
 
 from symrl_pendulum_driver.core import DriverConfig, DriverCore, DriverError, LinkState
 
+# serial (pytest.ini): judged by real-time timing, so scripts/test.sh runs it alone, not beside a second worker.
+pytestmark = pytest.mark.serial
+
 TS = 0.05
 
 

@@ -25,7 +25,8 @@ from symrl_msgs.srv import Reset
 from symrl_common.processes import executable
 from symrl_common.qos import COMMAND_QOS, MEASUREMENT_SUB_QOS
 
-pytestmark = pytest.mark.ros
+# serial (pytest.ini): judged by real-time timing, so scripts/test.sh runs it alone, not beside a second worker.
+pytestmark = [pytest.mark.ros, pytest.mark.serial]
 
 TS = 0.05
 
