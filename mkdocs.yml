@@ -48,6 +48,7 @@ nav:
       - The control path: design/control-path.md
       - Online learning: design/online-learning.md
       - Swing-up: design/swing-up.md
+      - Cart-pole: design/cartpole.md
   - Benchmarks:
       - Overview: benchmarks/index.md
       - Pipeline: benchmarks/pipeline.md
@@ -59,6 +60,7 @@ nav:
       - Scale-out: benchmarks/scaleout.md
       - Online learning: benchmarks/online.md
       - Swing-up: benchmarks/swingup.md
+      - Cart-pole: benchmarks/cartpole.md
       - Pendulum rig: benchmarks/rig.md
       - joint_bridge: benchmarks/bridge.md
       - Nodes: benchmarks/nodes.md

@@ -119,6 +119,17 @@ def test_bench_swingup(ros_domain):
     figure(out, r"^reached: median (\d+) of 16, worst \d+ \(target 16 of 16\)", 0, 16)
 
 
+@pytest.mark.ros
+def test_bench_cartpole(ros_domain):
+    out = bench("bench_cartpole.py")
+    ref = figure(out, rf"^reference \(sampling MPC on the true model, horizon 20, 129 plans a step, .*\): mean return "
+                      rf"{NUMBER} over 200 steps, (\d+) of 4 starts", -1e4, 0.0)
+    assert ref > -500  # it swings up (hanging for 10 s is about -1970)
+    figure(out, r"^reached: median (\d+) of 4, worst \d+ \(target 3.8 of 4\)", 0, 4)
+    figure(out, rf"^return: median {NUMBER}x the reference, worst {NUMBER}x \(target <= 1.25x\)", 0.1, 1e4)
+    figure(out, r"^data: (\d+) samples \(target <= 1200\)", 1048, 1048)
+
+
 def test_bench_online():
     out = bench("bench_online.py")
     figure(out, r"^batch 0: 396 samples, the excitation policy: (\d+)/16 starts", 0, 16)

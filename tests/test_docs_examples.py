@@ -78,7 +78,8 @@ def _is_another_format(doc) -> bool:
 
 
 def _contexts():
-    """Valid learn configs an example may be placed over: the arm's, the hopper's, a plant of one's own."""
+    """Valid learn configs an example may be placed over: the arm's, the hopper's, the cart-pole's, a plant of
+    one's own."""
     arm = load_yaml_text((CONFIG / "learn_arm.yaml").read_text())
     own = copy.deepcopy(arm)
     own.pop("physical_check")
@@ -87,7 +88,8 @@ def _contexts():
                layout={"outputs": ["theta"], "ny": 2, "nu": 2}, actions=[-2.0, -1.0, 0.0, 1.0, 2.0],
                reward={"type": "quadratic_tracking", "output": "theta", "reference": 3.14},
                selection={"initial_outputs": [[0.0]], "horizon": 10})
-    return {"arm": arm, "hopper": load_yaml_text((CONFIG / "learn_hopper.yaml").read_text()), "own plant": own}
+    return {"arm": arm, "hopper": load_yaml_text((CONFIG / "learn_hopper.yaml").read_text()),
+            "cartpole": load_yaml_text((CONFIG / "learn_cartpole.yaml").read_text()), "own plant": own}
 
 
 def _placed(base, field, value, whole=True):

@@ -2,6 +2,7 @@
 
 import math
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,10 +12,13 @@ from rclpy.parameter import Parameter
 from symrl_msgs.msg import Command, Measurement
 
 from symrl_learning.io.excitation_protocol import ExcitationProtocolError, load_protocol, parse_protocol
+from symrl_learning.io.yamlfile import load_yaml_text
 from symrl_learning.nodes.excitation import Excitation
 from symrl_plants.heuristics import hopper_heuristic
 from symrl_plants.plant_sim import PlantSim
 from symrl_plants.specs import make_plant
+
+CONFIG = Path(__file__).resolve().parents[1] / "config"
 
 
 def test_paper_protocols_have_the_papers_sizes(tmp_path):
@@ -78,6 +82,89 @@ def test_paper_protocols_have_the_papers_sizes(tmp_path):
 )
 def test_bad_protocols_are_refused_naming_the_field(doc, message):
     with pytest.raises(ExcitationProtocolError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        parse_protocol(doc, "p.yaml")
+
+
+def play(plant, protocol):
+    """Each episode of a protocol on the pure plant: its states, row k the state at step k."""
+    runs = []
+    for ep in protocol.episodes:
+        x = plant.check_state(plant.default_state if ep.reset in (None, "default") else ep.reset)
+        history, states = [plant.output(x)], [x]
+        for k in range(ep.steps):
+            x = plant.step(x, plant.saturate(ep.input_for(k, plant.output_names, history)))
+            history.append(plant.output(x))
+            states.append(x)
+        runs.append(np.array(states))
+    return runs
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+def test_centring_keeps_the_cart_on_its_track_while_random_forces_pump_the_pole(seed):
+    protocol = load_protocol(CONFIG / "protocol_cartpole.yaml", seed)
+    plant = make_plant("cartpole")
+    runs = play(plant, protocol)
+    states = np.concatenate(runs)
+    assert len(states) == 1048 and np.abs(states[:, 0]).max() < 1.4  # never near the stops at 1.5 m
+    assert np.ptp(states[:, 2]) > 2.0  # the pole swung, not just wobbled
+    # Without the centring the same forces walk the cart into a stop.
+    bare = load_yaml_text((CONFIG / "protocol_cartpole.yaml").read_text())
+    for seg in bare["segments"]:
+        seg.pop("centre", None)
+    walked = np.concatenate(play(plant, parse_protocol(bare, "p.yaml", seed))[:2])
+    assert np.abs(walked[:, 0]).max() == plant.track
+
+
+def test_centring_is_pd_feedback_clipped_to_the_values():
+    doc = {"format": "symrl.protocol/1", "name": "c", "plant": "cartpole", "segments": [
+        {"type": "random_every_step", "steps": 3, "values": [-2.0, 2.0], "centre": {"output": "x", "gain": 10.0,
+                                                                                  "damping": 1.0}}]}
+    ep = parse_protocol(doc, "p.yaml").episodes[0]
+    names = ("x", "theta")
+    u0 = ep.inputs[0]
+    assert ep.input_for(0, names, [np.array([0.0, 0.0])]) == u0  # at the centre, at rest: the drawn input
+    # x = 0.01, moving at 0.01 / Ts = 0.2 m/s: the drawn input - 10 * 0.01 - 1.0 * 0.2.
+    assert ep.input_for(1, names, [np.array([0.0, 0.0]), np.array([0.01, 0.0])]) == pytest.approx(
+        ep.inputs[1] - 0.1 - 0.2)
+    # x = 0.5, moving at 10 m/s: -5 - 10 beyond any drawn input, clipped to the values' range.
+    assert ep.input_for(1, names, [np.array([0.0, 0.0]), np.array([0.5, 0.0])]) == -2.0
+    with pytest.raises(ExcitationProtocolError, match="acts on output 'y'"):
+        bad = dict(doc, segments=[dict(doc["segments"][0], centre={"output": "y", "gain": 1.0})])
+        parse_protocol(bad, "p.yaml").episodes[0].input_for(0, names, [np.zeros(2)])
+
+
+def test_a_random_segment_runs_once_from_each_of_its_initial_states():
+    states = [[0.0, 0.0, 3.0, 0.0], [0.1, 0.0, 3.2, 0.5]]
+    doc = {"format": "symrl.protocol/1", "name": "c", "plant": "cartpole", "segments": [
+        {"type": "random_every_step", "steps": 5, "values": [-1, 1], "initial_states": states},
+        {"type": "random_held", "steps": 6, "hold": 3, "initial_states": states[:1]}]}
+    eps = parse_protocol(doc, "p.yaml", seed=3).episodes
+    assert [ep.reset for ep in eps] == [tuple(states[0]), tuple(states[1]), tuple(states[0])]
+    assert [ep.steps for ep in eps] == [5, 5, 6] and eps[0].inputs != eps[1].inputs  # fresh draws per run
+    assert eps[2].inputs[:3] == (eps[2].inputs[0],) * 3
+    doc["segments"][0]["reset"] = "default"
+    with pytest.raises(ExcitationProtocolError, match="segments.0.: give reset or initial_states, not both"):
+        parse_protocol(doc, "p.yaml")
+    doc["segments"][0].pop("reset")
+    doc["segments"][0]["initial_states"] = []
+    with pytest.raises(ExcitationProtocolError, match="initial_states: must be a non-empty list"):
+        parse_protocol(doc, "p.yaml")
+
+
+@pytest.mark.parametrize("centre,message", [
+    ({"output": "x", "gain": -1.0}, "gain and damping must be >= 0"),
+    ({"output": "x", "gian": 1.0}, "unknown field(s) ['gian']"),
+    ("x", "must be a mapping with 'output'"),
+])
+def test_bad_centring_is_refused_naming_the_field(centre, message):
+    doc = {"format": "symrl.protocol/1", "name": "c", "plant": "cartpole",
+           "segments": [{"type": "random_held", "steps": 3, "hold": 1, "centre": centre}]}
+    with pytest.raises(ExcitationProtocolError) as err:
+        parse_protocol(doc, "p.yaml")
+    assert "segments[0].centre" in str(err.value) and message in str(err.value)
+    doc["segments"] = [{"type": "free_runs", "steps": 3, "initial_states": [[0, 0, 0, 0]],
+                        "centre": {"output": "x", "gain": 1.0}}]
+    with pytest.raises(ExcitationProtocolError, match="a free run has a constant input"):
         parse_protocol(doc, "p.yaml")
 
 

@@ -23,7 +23,7 @@ def refused(doc, *, preset=None):
     return str(err.value)
 
 
-@pytest.mark.parametrize("name", ["arm", "hopper", "pendulum"])
+@pytest.mark.parametrize("name", ["arm", "hopper", "pendulum", "cartpole"])
 def test_the_shipped_configs_and_all_their_presets_parse(name):
     doc = load_yaml_text((CONFIG / f"learn_{name}.yaml").read_text())
     for preset in [None, *doc.get("presets", {})]:
@@ -127,10 +127,38 @@ def test_a_plant_of_ones_own_needs_its_facts_in_the_config():
     assert "cfg.yaml.ts: must be a finite number in (0.0" in refused(copy.deepcopy(doc))
 
 
-def test_a_physical_check_needs_a_simulation_model():
+def test_a_physical_check_needs_a_simulation_model_but_its_criterion_serves_any_plant():
     doc = own_plant_doc()
     doc.update(ts=0.05, input_limits=[-5, 5], physical_check={"initial_states": [[0.0, 0.0]]})
-    assert "physical_check: the plant 'my_pendulum' has no simulation model" in refused(doc)
+    assert "physical_check.initial_states: the plant 'my_pendulum' has no simulation model" in refused(doc)
+    # Without starts, the criterion is the config's: selection.check_top judges by it on the model.
+    doc["physical_check"] = {"duration_s": 8.0, "tolerance": 0.2, "reach_within_s": 3.0,
+                             "keep_within": {"alpha": [-1.0, 7.0]}}
+    cfg = parse_config(doc, "cfg.yaml")
+    assert cfg.check.initial_states == ()
+    assert (cfg.criterion.duration_s, cfg.criterion.tolerance, cfg.criterion.reach_within_s) == (8.0, 0.2, 3.0)
+    assert cfg.criterion.keep_within == (("alpha", -1.0, 7.0),)
+    doc["physical_check"]["keep_within"] = {"beta": [0, 1]}
+    assert "beta" in refused(doc)
+    doc["physical_check"]["keep_within"] = {"alpha": [1, 0]}
+    assert "low must be below high" in refused(doc)
+
+
+def test_a_plant_specs_output_limits_join_the_criterion():
+    cfg = load_config(CONFIG / "learn_cartpole.yaml")
+    assert cfg.criterion.keep_within == (("x", -1.5, 1.5),)  # the track's end stops (symrl_plants.specs)
+    assert "x inside (-1.5, 1.5)" in cfg.criterion.describe()
+
+
+@pytest.mark.parametrize("section,size,least", [("model", 75, 76), ("value", 60, 76)])
+def test_a_population_too_small_for_the_inputs_is_refused_before_work_starts(section, size, least):
+    """Six model inputs (x, theta two lags each, u[k-1], u[k]) and the search's 70 fixed nodes need 76."""
+    doc = load_yaml_text((CONFIG / "learn_cartpole.yaml").read_text())
+    doc[section]["population_size"] = size
+    message = refused(doc)
+    assert f"{section}.population_size" in message and f"at least {least}" in message
+    doc[section]["population_size"] = least
+    parse_config(doc, "cfg.yaml")
 
 
 def test_unreadable_files_are_clear_errors(tmp_path):

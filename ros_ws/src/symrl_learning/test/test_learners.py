@@ -56,7 +56,7 @@ def test_an_extra_term_in_the_columns_names_is_fitted_with_the_library(rows):
     expr = fit.expr
     assert fit.val_rmse < 1e-12 and to_text(expr.features[-1]) == "sign((x0 - x1))"
     assert expr.coef[-1] == pytest.approx(0.3)
-    with pytest.raises(ValueError, match=r"'sign\(b\[k\]\)'.*the columns are"):
+    with pytest.raises(ValueError, match=r"'sign\(b\[k\]\)'.*the variables are"):
         fit_basis_model("least_squares", Fold(Xt, yt), Fold(Xv, yv), NAMES, (), 1, extra=["sign(b[k])"])
 
 

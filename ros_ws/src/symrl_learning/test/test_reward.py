@@ -76,3 +76,44 @@ def test_binding_checks_the_layout():
     with pytest.raises(RewardError, match="needs y\\[k-1\\]"):
         diff.bind(NarxLayout(("y",), 1, 1))
     parse_reward({**diff.to_dict(), "on": "next"}).bind(NarxLayout(("y",), 1, 1))  # y_{k+1} - y_k is there
+
+
+PILCO = "exp(-8.0 * (square(alpha[k] + 0.6 * sin(beta[k])) + square(0.6 + 0.6 * cos(beta[k])))) - 1"
+
+
+def expression_doc(text=PILCO, **extra):
+    return {"type": "expression", "expression": text, "target": {"output": "beta", "reference": np.pi}, **extra}
+
+
+def test_an_expression_reward_is_its_formula_on_the_regressor_the_input_and_the_next_outputs():
+    xi, u, y_next = rows()
+    r = parse_reward(expression_doc()).bind(LAYOUT)(xi, u, y_next)
+    d2 = (xi[:, 0] + 0.6 * np.sin(xi[:, 2])) ** 2 + (0.6 + 0.6 * np.cos(xi[:, 2])) ** 2  # the pole tip's distance
+    np.testing.assert_allclose(r, np.exp(-d2 / (2 * 0.25**2)) - 1, rtol=1e-12, atol=1e-15)
+    text = "-1.0 * square(beta[k+1] - 3.0) - 0.01 * u[k] * u[k] - 0.5 * square(alpha[k] - alpha[k-1])"
+    r = parse_reward(expression_doc(text)).bind(LAYOUT)(xi, u, y_next)
+    np.testing.assert_allclose(r, -(y_next[:, 1] - 3.0) ** 2 - 0.01 * u**2 - 0.5 * (xi[:, 0] - xi[:, 1]) ** 2,
+                               rtol=1e-12)
+
+
+def test_an_expression_reward_round_trips_and_is_judged_by_its_target():
+    spec = parse_reward(expression_doc()).with_angles(["beta"])
+    again = parse_reward(spec.to_dict())
+    assert again == spec and again.output == "beta" and again.reference == np.pi
+    assert again.error(np.array([np.pi + 0.1, 3 * np.pi])) == pytest.approx([0.1, 0.0])  # wrapped: an angle
+    assert parse_reward(expression_doc()).bind(LAYOUT).output_index == 1
+
+
+@pytest.mark.parametrize("doc,message", [
+    (expression_doc("exp(gamma[k])"), "expression: 'exp(gamma[k])'"),
+    (expression_doc("__import__('os').system('true')"), "expression"),
+    (expression_doc("alpha[k] ** 2"), "expression"),
+    ({"type": "expression", "expression": "alpha[k]"}, "target: must be {output: NAME, reference: NUMBER}"),
+    (expression_doc(target={"output": "gamma", "reference": 0.0}), "target.output: 'gamma'"),
+    (expression_doc(on="next"), "unknown field(s) ['on']"),
+    (expression_doc(""), "expression: must be a text"),
+])
+def test_a_bad_expression_reward_is_refused_naming_the_field(doc, message):
+    with pytest.raises(RewardError) as err:
+        parse_reward(doc).bind(LAYOUT)
+    assert message in str(err.value)

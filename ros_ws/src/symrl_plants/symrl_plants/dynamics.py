@@ -7,6 +7,7 @@ zero-order hold on the input over the period.
 State vectors are in the paper's order:
   arm    [alpha, alpha_dot]      (eq. 14; alpha = 0 points down, pi up)
   hopper [y1, v1, y2, v2]        (eqs. 9-11 with x fixed to 0)
+  cartpole [x, x_dot, theta, theta_dot]  (theta = 0 hanging, pi upright)
 
 Only ``output(state)`` is meant to leave a simulator: the method is
 input-output and a learner must never see the hidden velocities.
@@ -30,8 +31,12 @@ import numpy as np
 #    differences; more sub-steps do not remove that, they move it.
 #  - hopper, 4 sub-steps (h = 0.5 ms): one-step error max 1.3e-8 m, 180x
 #    below the best y1 RMSE 2.30e-6; the contact clamp acts per sub-step.
+#  - cartpole, 10 sub-steps (h = 5 ms): one-step error max 1.9e-8 (m and rad)
+#    over 200 steps of uniform random forces in [-10, 10] N, 50000x below the
+#    learnt models' 1e-3 (issue 26).
 ARM_SUBSTEPS = 10
 HOPPER_SUBSTEPS = 4
+CARTPOLE_SUBSTEPS = 10
 
 
 def rk4_step(deriv, state: np.ndarray, u: float, h: float) -> np.ndarray:
@@ -196,15 +201,88 @@ class HopperPlant(Plant):
 
     def constrain(self, state):
         # Ground contact as in the paper: y2 = v2 = 0 whenever a step gives y2 < 0.
-        if state[2] < 0.0:
-            state = state.copy()
-            state[2] = 0.0
-            state[3] = 0.0
+        below = state[2] < 0.0
+        if not np.any(below):
+            return state
+        state = np.array(state, dtype=float)
+        state[2] = np.where(below, 0.0, state[2])
+        state[3] = np.where(below, 0.0, state[3])
+        return state
+
+
+@dataclass(frozen=True, kw_only=True)
+class CartPolePlant(Plant):
+    """A cart on a track with a pole on a pivot, pushed by a horizontal force u (N), after PILCO's cart-pole
+    (Deisenroth & Rasmussen 2011; ``dynamics_cp.m`` of the PILCO code) with the masses, length and friction
+    of the issue that asked for it (#26). theta = 0 hangs down, pi is upright.
+
+    Derivation (Lagrange; docs/design/cartpole.md). The pole is a uniform rod of mass m and length l on a
+    frictionless pivot; its centre of mass at (x + l/2 sin theta, -l/2 cos theta). With F = u - b x_dot,
+
+        T = 1/2 (M + m) x_dot^2 + 1/2 m l cos(theta) x_dot theta_dot + 1/6 m l^2 theta_dot^2
+        V = -1/2 m g l cos(theta)
+
+    give (M + m) x_dd + m l/2 (cos(theta) theta_dd - sin(theta) theta_dot^2) = F and
+    m l/2 cos(theta) x_dd + m l^2/3 theta_dd + m g l/2 sin(theta) = 0, solved for the accelerations:
+
+        x_dd     = (2 m l sin(theta) theta_dot^2 + 3 m g sin(theta) cos(theta) + 4 F) / (4 (M + m) - 3 m cos^2)
+        theta_dd = -3 / (2 l) (cos(theta) x_dd + g sin(theta))
+
+    which is dynamics_cp.m's pair (its dz(2), dz(3)) written in x_dd.
+
+    The track ends at +-track (end stops, inelastic): a sub-step that leaves the track puts the cart on the
+    stop at rest. The stop's impulse acts on x alone, so the pole's generalised momentum
+    p_theta = m l/2 cos(theta) x_dot + m l^2/3 theta_dot is kept: theta_dot jumps by
+    3 / (2 l) cos(theta) x_dot (the cart's lost velocity). A run that reaches a stop is a failed run (the
+    spec's output limits, which judge every closed loop).
+    """
+
+    POSITIVE: ClassVar[tuple[str, ...]] = ("M", "m", "l", "g", "track")
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("b",)
+    state_names: tuple[str, ...] = ("x", "x_dot", "theta", "theta_dot")
+    output_index: tuple[int, ...] = (0, 2)
+    default_state: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
+    substeps: int = CARTPOLE_SUBSTEPS
+    M: float = 0.5  # cart, kg
+    m: float = 0.5  # pole, kg
+    l: float = 0.6  # pole length, m  # noqa: E741 (PILCO's symbol)
+    b: float = 0.1  # cart friction, N s m^-1
+    g: float = 9.82  # m s^-2 (PILCO's)
+    track: float = 1.5  # the end stops at +-track, m
+
+    def deriv(self, state, u):
+        _, v, theta, omega = state
+        s, c = np.sin(theta), np.cos(theta)
+        force = u - self.b * v
+        m, l = self.m, self.l  # noqa: E741 (PILCO's symbol)
+        x_dd = (2 * m * l * s * omega**2 + 3 * m * self.g * s * c + 4 * force) / (4 * (self.M + m) - 3 * m * c**2)
+        theta_dd = -3.0 / (2.0 * l) * (c * x_dd + self.g * s)
+        return np.array([v, x_dd, omega, theta_dd])
+
+    def energy(self, state) -> np.ndarray:
+        """Kinetic plus potential energy (J) of states (..., 4): conserved without friction and input."""
+        x = np.asarray(state, dtype=float)
+        v, theta, omega = x[..., 1], x[..., 2], x[..., 3]
+        m, l = self.m, self.l  # noqa: E741
+        kinetic = 0.5 * (self.M + m) * v**2 + 0.5 * m * l * np.cos(theta) * v * omega + m * l**2 * omega**2 / 6
+        return kinetic - 0.5 * m * self.g * l * np.cos(theta)
+
+    def constrain(self, state):
+        """One state (4,) or many (4, n) at once (optimal.vector_step)."""
+        out = np.abs(state[0]) > self.track
+        if not np.any(out):
+            return state
+        state = np.array(state, dtype=float)
+        state[3] = np.where(out, state[3] + 1.5 / self.l * np.cos(state[2]) * state[1], state[3])  # p_theta kept
+        state[1] = np.where(out, 0.0, state[1])
+        state[0] = np.where(out, np.copysign(self.track, state[0]), state[0])
         return state
 
 
 __all__ = [
     "ARM_SUBSTEPS",
+    "CARTPOLE_SUBSTEPS",
+    "CartPolePlant",
     "HOPPER_SUBSTEPS",
     "ArmPlant",
     "HopperPlant",

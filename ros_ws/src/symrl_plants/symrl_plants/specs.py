@@ -16,7 +16,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from symrl_plants.dynamics import ArmPlant, HopperPlant, Plant
+import numpy as np
+
+from symrl_plants.dynamics import ArmPlant, CartPolePlant, HopperPlant, Plant
 from symrl_plants.heuristics import HEURISTICS
 
 
@@ -36,6 +38,9 @@ class PlantSpec:
     criterion: str = "settle"
     baseline: str | None = None  # a heuristic controller to compare with (heuristics.py)
     free_run_start: tuple[float, ...] | None = None  # the model-vs-plant free run under u = 0 (Figs. 3, 6)
+    # Outputs a run must keep strictly inside, (name, low, high): a run that reaches one fails (the
+    # cart-pole's end stops).
+    output_limits: tuple[tuple[str, float, float], ...] = ()
     summary: str = ""
 
     def __post_init__(self):
@@ -47,6 +52,8 @@ class PlantSpec:
             raise ValueError(f"plant spec {self.name}: criterion {self.criterion!r} is not settle or keeps_hopping")
         if not set(self.angles) <= set(self.outputs):
             raise ValueError(f"plant spec {self.name}: angles {self.angles} are not all outputs {self.outputs}")
+        if not {name for name, _, _ in self.output_limits} <= set(self.outputs):
+            raise ValueError(f"plant spec {self.name}: output_limits {self.output_limits} name non-outputs")
         if self.baseline is not None and self.baseline not in HEURISTICS:
             raise ValueError(f"plant spec {self.name}: baseline {self.baseline!r} is not a heuristic "
                              f"{sorted(HEURISTICS)}")
@@ -85,7 +92,17 @@ PENDULUM = PlantSpec(
     summary="the real inverted pendulum through symrl_pendulum_driver (no model is used: section III-C)",
 )
 
-SPECS: dict[str, PlantSpec] = {s.name: s for s in (ARM, HOPPER, PENDULUM)}
+# PILCO's starts (Deisenroth & Rasmussen 2011): the state drawn from N(0, 0.1^2 I) around hanging at rest;
+# 100 of them, from a fixed seed.
+CARTPOLE_STARTS = tuple(tuple(float(v) for v in row) for row in np.random.default_rng(26).normal(0.0, 0.1, (100, 4)))
+CARTPOLE = PlantSpec(
+    name="cartpole", ts=0.05, u_min=-10.0, u_max=10.0, actions=(-10.0, -6.0, -3.0, -1.0, 0.0, 1.0, 3.0, 6.0, 10.0),
+    outputs=("x", "theta"), angles=("theta",), starts=CARTPOLE_STARTS, model=CartPolePlant,
+    free_run_start=(0.0, 0.0, 3.0, 0.0), output_limits=(("x", -CartPolePlant.track, CartPolePlant.track),),
+    summary="cart-pole after PILCO's (issue 26); u: force on the cart, N; theta = 0 hanging, pi upright",
+)
+
+SPECS: dict[str, PlantSpec] = {s.name: s for s in (ARM, HOPPER, PENDULUM, CARTPOLE)}
 
 
 def spec_of(name: str) -> PlantSpec | None:

@@ -138,3 +138,75 @@ def test_default_substeps_are_well_below_model_rmse():
     print(f"hopper, {HOPPER_SUBSTEPS} sub-steps: one-step error max {hop_err.max():.2e} m")
     # The paper's best hopper y1 model has RMSE 2.30e-6 m.
     assert hop_err.max() < 2.3e-7
+
+
+# ---------------------------------------------------------------- cart-pole
+
+
+def cartpole_jacobian(plant, state, u=0.0, eps=1e-6):
+    """d(deriv)/d(state) by central differences."""
+    state = np.asarray(state, dtype=float)
+    cols = []
+    for i in range(4):
+        d = np.zeros(4)
+        d[i] = eps
+        cols.append((plant.deriv(state + d, u) - plant.deriv(state - d, u)) / (2 * eps))
+    return np.column_stack(cols)
+
+
+def test_cartpole_conserves_energy_without_friction_and_input():
+    cp = make_plant("cartpole", b=0.0)
+    x = cp.simulate([0.0, 0.0, 2.5, 0.0], np.zeros(200))  # 10 s of large swings, the cart rocking
+    energy = cp.energy(x)
+    assert np.ptp(energy) < 2e-6 * abs(energy[0])  # 5.8e-7 measured
+    assert np.ptp(x[:, 2]) > 3.0  # it did swing (over the top and back)
+    with_friction = make_plant("cartpole").simulate([0.0, 0.0, 2.5, 0.0], np.zeros(200))
+    assert make_plant("cartpole").energy(with_friction[-1]) < energy[0] - 0.01  # friction takes some
+
+
+def test_cartpole_linearisation_at_hanging_and_upright():
+    cp = make_plant("cartpole")
+    M, m, l, g, b = cp.M, cp.m, cp.l, cp.g, cp.b  # noqa: E741 (the plant's symbols)
+    den = 4 * M + m
+    # Small angles phi about the rest: x_dd = (4 (u - b v) + 3 m g phi) / (4 M + m) at both; theta_dd =
+    # -3/(2l) (x_dd + g phi) hanging, +3/(2l) (x_dd + g phi) upright (derived by hand from the equations).
+    for theta0, sign in ((0.0, -1.0), (np.pi, 1.0)):
+        a = np.array([[0, 1, 0, 0], [0, -4 * b / den, 3 * m * g / den, 0], [0, 0, 0, 1],
+                      [0, sign * 1.5 / l * (-4 * b / den), sign * 1.5 / l * (3 * m * g / den + g), 0]])
+        got = cartpole_jacobian(cp, [0.0, 0.0, theta0, 0.0])
+        np.testing.assert_allclose(got, a, atol=1e-6)
+        du = (cp.deriv(np.array([0, 0, theta0, 0.0]), 1e-3) - cp.deriv(np.array([0, 0, theta0, 0.0]), -1e-3)) / 2e-3
+        np.testing.assert_allclose(du, [0, 4 / den, 0, sign * 1.5 / l * 4 / den], atol=1e-8)
+    # Upright is unstable (a positive eigenvalue), hanging is not.
+    assert max(np.linalg.eigvals(cartpole_jacobian(cp, [0, 0, np.pi, 0])).real) > 1.0
+    assert max(np.linalg.eigvals(cartpole_jacobian(cp, [0, 0, 0.0, 0])).real) < 1e-9
+
+
+def test_cartpole_rk4_converges_to_a_fine_reference():
+    reference = make_plant("cartpole", substeps=1000)
+    inputs = np.sin(np.arange(40) * 0.3) * 3.0  # a smooth push, 2 s, that keeps off the stops
+    start = [0.0, 0.0, 0.3, 0.0]
+    ref = reference.simulate(start, inputs)
+    errors = [np.abs(make_plant("cartpole", substeps=n).simulate(start, inputs) - ref)[:, [0, 2]].max()
+              for n in (2, 4)]
+    assert np.abs(ref[:, 0]).max() < 1.4
+    assert errors[0] / errors[1] > 12  # 4th order: 16x per halving (15.6x measured)
+    default = make_plant("cartpole").simulate(start, inputs)
+    assert np.abs(default - ref)[:, [0, 2]].max() < 1e-6
+
+
+def test_cartpole_end_stops_hold_the_cart_and_keep_the_poles_momentum():
+    cp = make_plant("cartpole")
+    x = cp.simulate([1.4, 2.0, 0.5, 0.0], np.full(10, 10.0))  # driven into the right stop
+    assert np.all(np.abs(x[:, 0]) <= cp.track)
+    hit = int(np.argmax(x[:, 0] == cp.track))
+    assert hit > 0 and np.all(x[hit:, 0] == cp.track) and np.all(x[hit:, 1] == 0.0)
+    # The stop's impulse acts on x alone: the pole's generalised momentum across it is kept.
+    state = np.array([cp.track + 1e-3, 1.0, 0.4, 0.2])
+    stopped = cp.constrain(state)
+    p_theta = lambda s: cp.m * cp.l / 2 * np.cos(s[2]) * s[1] + cp.m * cp.l**2 / 3 * s[3]  # noqa: E731
+    assert stopped[0] == cp.track and stopped[1] == 0.0
+    assert p_theta(stopped) == pytest.approx(p_theta(state), rel=1e-12)
+    assert cp.constrain(np.array([0.5, 1.0, 0.4, 0.2])).tolist() == [0.5, 1.0, 0.4, 0.2]
+    with pytest.raises(ValueError, match="track"):
+        make_plant("cartpole", track=0.0)

@@ -49,7 +49,7 @@ def graph(context, sim, controller):
     return executor
 
 
-@pytest.mark.parametrize("plant_name,n_steps", [("arm", 60), ("hopper", 300)])
+@pytest.mark.parametrize("plant_name,n_steps", [("arm", 60), ("hopper", 300), ("cartpole", 100)])
 def test_lockstep_matches_pure_dynamics_exactly(rclpy_context, spin_until, plant_name, n_steps):
     plant = make_plant(plant_name)
     rng = np.random.default_rng(3)

@@ -7,7 +7,9 @@ duration, the actuation delay and whether the controller's window starts full.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -19,6 +21,9 @@ class Criterion:
     # node's ``start_at_rest``); otherwise it sends the safe input while its window fills.
     start_at_rest: bool = False
     input_delay: int = 0  # samples from a decision to its application on the plant
+    # Outputs every sample of the run must keep strictly inside, (name, low, high): a cart on its track. A
+    # plant's spec adds its own (``output_limits``, the cart-pole's end stops) wherever it is judged.
+    keep_within: tuple[tuple[str, float, float], ...] = ()
 
     def steps(self, ts: float) -> int:
         """The run's length in samples of period ``ts``."""
@@ -28,6 +33,21 @@ class Criterion:
         """Whether a run that stays within the tolerance from ``settle_time`` on (None: never) counts."""
         return settle_time is not None and settle_time <= self.reach_within_s
 
+    def with_limits(self, limits) -> "Criterion":
+        """This criterion with more outputs to keep inside (a plant spec's ``output_limits``), each once."""
+        extra = tuple(tuple(lim) for lim in limits if tuple(lim) not in self.keep_within)
+        return replace(self, keep_within=self.keep_within + extra) if extra else self
+
+    def inside(self, outputs, y) -> np.ndarray:
+        """Per run, whether every sample of y (runs, samples, outputs in ``outputs`` order) keeps inside."""
+        y = np.asarray(y, dtype=float)
+        ok = np.ones(y.shape[0], dtype=bool)
+        for name, lo, hi in self.keep_within:
+            v = y[:, :, list(outputs).index(name)]
+            ok &= np.all((v > lo) & (v < hi), axis=1)
+        return ok
+
     def describe(self) -> str:
+        inside = "".join(f", {name} inside ({lo:g}, {hi:g})" for name, lo, hi in self.keep_within)
         return (f"within {self.reach_within_s:g} s, then within {self.tolerance:g} of the reference "
-                f"to {self.duration_s:g} s")
+                f"to {self.duration_s:g} s{inside}")

@@ -106,7 +106,7 @@ def vector_step(plant, states: np.ndarray, u: np.ndarray) -> np.ndarray:
     h = plant.ts / plant.substeps
     x = np.asarray(states, dtype=float)
     for _ in range(plant.substeps):
-        x = rk4_step(plant.deriv, x, u, h)
+        x = plant.constrain(rk4_step(plant.deriv, x, u, h))
     return x
 
 

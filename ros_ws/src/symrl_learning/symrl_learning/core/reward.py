@@ -24,18 +24,31 @@ and the paper's eq. (15) is the short form, the default of the configs:
     {type: quadratic_tracking, output: alpha, reference: 0.7853981633974483}
 
 (``weight`` and ``input_weight`` optional), read into the same reward.
+
+Any other reward is an expression in the names of the regressor's columns, the input ``u[k]`` and
+the next outputs (``theta[k+1]``), in the grammar of model files (sngp/expression.py: + - *, numbers,
+and the function set's sin, cos, exp, square, ...; parsed, never evaluated as code), with the target
+that a closed loop is judged by:
+
+    {type: expression, target: {output: theta, reference: 3.14159},
+     expression: "exp(-8.0 * (square(x[k] + 0.6 * sin(theta[k])) + square(0.6 + 0.6 * cos(theta[k])))) - 1"}
+
+(PILCO's saturating reward on the cart-pole's pole tip: its distance d from the upright tip, exp(-d^2 /
+(2 * 0.25^2)) - 1). Only a target output in ``angles`` has its error wrapped; in the expression the angle
+is what it is, so write it through sin and cos.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from symrl_learning.core.narx import NarxLayout
+from symrl_learning.sngp.expression import ExpressionError, evaluate, parse_named
 
-KNOWN_TYPES = ("quadratic_tracking", "quadratic")
+KNOWN_TYPES = ("quadratic_tracking", "quadratic", "expression")
 
 
 class RewardError(ValueError):
@@ -90,6 +103,11 @@ class QuadraticReward:
         e = np.asarray(y, dtype=float) - self.reference
         return wrap(e) if output in self.angles else e
 
+    def with_angles(self, angles) -> "QuadraticReward":
+        """The reward with these periodic outputs; written back in the general form (the short one has no
+        angles)."""
+        return replace(self, angles=tuple(angles), short_form=False)
+
     def to_dict(self) -> dict:
         if self.short_form:
             err = self.tracked
@@ -113,6 +131,54 @@ class QuadraticReward:
         return BoundReward(self, layout)
 
 
+def expression_variables(layout: NarxLayout) -> tuple[str, ...]:
+    """The names an expression reward may use: the regressor's columns, the input u[k], the next outputs."""
+    return layout.columns + tuple(f"{y}[k+1]" for y in layout.outputs)
+
+
+@dataclass(frozen=True)
+class ExpressionReward:
+    """rho = an expression of the regressor, the input and the next outputs; judged by ``target``."""
+
+    text: str
+    tracked: Term  # the error term closed loops are judged and plotted by (its weight unused)
+    angles: tuple[str, ...] = ()
+    on: str = field(default="current", init=False)  # the target is judged on the current sample
+
+    @property
+    def output(self) -> str:
+        return self.tracked.output
+
+    @property
+    def reference(self) -> float:
+        return self.tracked.reference
+
+    def error(self, y, output: str | None = None):
+        """y minus the target's reference, wrapped where the output is an angle."""
+        e = np.asarray(y, dtype=float) - self.reference
+        return wrap(e) if (output or self.output) in self.angles else e
+
+    def with_angles(self, angles) -> "ExpressionReward":
+        return ExpressionReward(self.text, self.tracked, tuple(angles))
+
+    def to_dict(self) -> dict:
+        return {"type": "expression", "expression": self.text, "angles": list(self.angles),
+                "target": {"output": self.output, "reference": self.reference}}
+
+    def bind(self, layout: NarxLayout, where: str = "reward") -> "BoundReward":
+        if self.output not in layout.outputs:
+            raise RewardError(f"{where}.target.output: {self.output!r} is not an output of the model "
+                              f"{list(layout.outputs)}")
+        for a in self.angles:
+            if a not in layout.outputs:
+                raise RewardError(f"{where}.angles: {a!r} is not an output of the model {list(layout.outputs)}")
+        try:
+            parse_named(self.text, expression_variables(layout))
+        except ExpressionError as err:
+            raise RewardError(f"{where}.expression: {err}") from None
+        return BoundReward(self, layout)
+
+
 def QuadraticTracking(output: str, reference: float, weight: float = 1.0, input_weight: float = 0.0,
                       on: str = "current") -> QuadraticReward:
     """The paper's reward (eqs. 12, 15): -(weight (y - reference)^2 + input_weight u^2)."""
@@ -125,10 +191,15 @@ def QuadraticTracking(output: str, reference: float, weight: float = 1.0, input_
 class BoundReward:
     """A reward tied to a layout's columns; evaluates vectorised over rows."""
 
-    def __init__(self, spec: QuadraticReward, layout: NarxLayout):
+    def __init__(self, spec, layout: NarxLayout):
         self.spec = spec
         self.layout = layout
         self.output_index = layout.outputs.index(spec.output)  # the tracked output
+        self._expression = None
+        if isinstance(spec, ExpressionReward):
+            self._expression = parse_named(spec.text, expression_variables(layout))
+            self._terms = []
+            return
         cols = layout.output_columns()
         # (kind, weight, where y is, where y_prev is, reference, wrapped) per term
         self._terms = []
@@ -140,6 +211,11 @@ class BoundReward:
             self._terms.append((t, i, cols[i]))
 
     def __call__(self, xi: np.ndarray, u: np.ndarray, y_next: np.ndarray) -> np.ndarray:
+        if self._expression is not None:
+            xi = np.atleast_2d(np.asarray(xi, dtype=float))
+            X = np.column_stack([xi, np.asarray(u, dtype=float).reshape(len(xi)),
+                                 np.asarray(y_next, dtype=float).reshape(len(xi), -1)])
+            return evaluate(self._expression, X)
         current = self.spec.on == "current"
         total = None
         for t, i, c in self._terms:
@@ -213,12 +289,38 @@ def _term(doc, where) -> Term:
     return Term("error", weight, doc["output"], _number(doc, "reference", where))
 
 
-def parse_reward(doc, source: str = "reward") -> QuadraticReward:
+def _angles(doc, source: str) -> tuple[str, ...]:
+    angles = doc.get("angles", [])
+    if not isinstance(angles, list) or not all(isinstance(a, str) for a in angles):
+        raise RewardError(f"{source}.angles: must be a list of output names, got {angles!r}")
+    return tuple(angles)
+
+
+def _expression_reward(doc, source: str) -> ExpressionReward:
+    unknown = sorted(set(doc) - {"type", "expression", "target", "angles"})
+    if unknown:
+        raise RewardError(f"{source}: unknown field(s) {unknown} (an expression reward has expression, "
+                          "target, angles)")
+    text = doc.get("expression")
+    if not isinstance(text, str) or not text.strip():
+        raise RewardError(f"{source}.expression: must be a text in the outputs' names, got {text!r}")
+    target = doc.get("target")
+    if not isinstance(target, dict) or set(target) != {"output", "reference"} or \
+            not isinstance(target.get("output"), str):
+        raise RewardError(f"{source}.target: must be {{output: NAME, reference: NUMBER}} (what a closed loop "
+                          f"is judged by), got {target!r}")
+    term = Term("error", 1.0, target["output"], _number(target, "reference", f"{source}.target"))
+    return ExpressionReward(text, term, _angles(doc, source))
+
+
+def parse_reward(doc, source: str = "reward") -> QuadraticReward | ExpressionReward:
     if not isinstance(doc, dict):
         raise RewardError(f"{source}: must be a mapping, got {doc!r}")
     kind = doc.get("type")
     if kind not in KNOWN_TYPES:
         raise RewardError(f"{source}.type: {kind!r} is not one of {KNOWN_TYPES}")
+    if kind == "expression":
+        return _expression_reward(doc, source)
     on = doc.get("on", "current")
     if on not in ("current", "next"):
         raise RewardError(f"{source}.on: must be 'current' or 'next', got {on!r}")
@@ -245,7 +347,4 @@ def parse_reward(doc, source: str = "reward") -> QuadraticReward:
     parsed = tuple(_term(t, f"{source}.terms[{i}]") for i, t in enumerate(terms))
     if not any(t.kind == "error" for t in parsed):
         raise RewardError(f"{source}.terms: needs at least one error term (an output and its reference)")
-    angles = doc.get("angles", [])
-    if not isinstance(angles, list) or not all(isinstance(a, str) for a in angles):
-        raise RewardError(f"{source}.angles: must be a list of output names, got {angles!r}")
-    return QuadraticReward(parsed, on, tuple(angles))
+    return QuadraticReward(parsed, on, _angles(doc, source))

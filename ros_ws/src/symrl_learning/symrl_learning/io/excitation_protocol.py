@@ -6,9 +6,15 @@ steps, and an input rule. Segment types:
 
   random_every_step  steps N; a new random value from ``values`` every step
   random_held        steps N, hold H; a new random value every H steps
+                     (either: one episode, or with ``initial_states`` one of N steps from each)
   free_runs          steps N (or duration_s) per run, constant ``u``, one run
                      from each of ``initial_states``
   heuristic          steps N; a named feedback rule on the measured outputs
+
+A random or heuristic segment may add ``centre: {output: x, gain: 8, damping: 4}``: feedback
+u += -gain (y_k - position) - damping (y_k - y_{k-1}) / Ts on one output (``position`` default 0), the
+sum clipped to the range of ``values``. It keeps an output that the random inputs would walk away (a
+cart on a finite track) near its position, while the rest of the plant is still excited.
 
 ``values`` defaults to the protocol's ``actions``, which default to the
 plant's action set (symrl_plants.specs); Ts is the plant's too. A plant that is
@@ -41,6 +47,23 @@ class ExcitationProtocolError(ValueError):
 
 
 @dataclass(frozen=True)
+class Centring:
+    """A segment's ``centre``: PD feedback on one output added to the inputs, clipped to [low, high]."""
+
+    output: str
+    gain: float
+    damping: float
+    ts: float
+    low: float
+    high: float
+    position: float = 0.0
+
+    def __call__(self, u: float, y_k: float, y_km1: float) -> float:
+        u = u - self.gain * (y_k - self.position) - self.damping * (y_k - y_km1) / self.ts
+        return float(min(max(u, self.low), self.high))
+
+
+@dataclass(frozen=True)
 class PlannedEpisode:
     """One reset-to-end stretch of a protocol."""
 
@@ -49,15 +72,29 @@ class PlannedEpisode:
     steps: int
     inputs: tuple[float, ...] | None  # pre-drawn u_0..u_{N-1}, or None for a heuristic
     heuristic: str | None = None
+    centre: Centring | None = None
 
     def input_for(self, k: int, names: Sequence[str], history: Sequence[np.ndarray]) -> float:
         """u_k, given the outputs y_0..y_k measured in this episode."""
         if self.inputs is not None:
-            return self.inputs[k]
-        rule = HEURISTICS[self.heuristic]
-        i = list(names).index(rule.output)
+            u = self.inputs[k]
+        else:
+            u = HEURISTICS[self.heuristic](*self._last_two(self.heuristic_output, names, history))
+        return u if self.centre is None else self.centre(u, *self._last_two(self.centre.output, names, history))
+
+    @property
+    def heuristic_output(self) -> str:
+        return HEURISTICS[self.heuristic].output
+
+    @staticmethod
+    def _last_two(output: str, names: Sequence[str], history: Sequence[np.ndarray]):
+        """y_k and y_{k-1} of one output (y_{k-1} = y_k on the first sample)."""
+        if output not in names:
+            raise ExcitationProtocolError(f"the protocol acts on output {output!r}, but the plant measures "
+                                          f"{list(names)}")
+        i = list(names).index(output)
         y_k = history[-1][i]
-        return rule(y_k, history[-2][i] if len(history) > 1 else y_k)
+        return y_k, history[-2][i] if len(history) > 1 else y_k
 
 
 @dataclass(frozen=True)
@@ -128,6 +165,19 @@ def _parse_reset(seg: dict, where: str):
     return _floats(reset, f"{where}.reset")
 
 
+def _resets(seg: dict, where: str) -> list:
+    """A random segment's resets: one episode from ``reset`` (the default), or one from each of its
+    ``initial_states`` (a list of states; not both)."""
+    if "initial_states" not in seg:
+        return [_parse_reset(seg, where)]
+    if "reset" in seg:
+        raise ExcitationProtocolError(f"{where}: give reset or initial_states, not both")
+    states = seg["initial_states"]
+    if not isinstance(states, list) or not states:
+        raise ExcitationProtocolError(f"{where}.initial_states: must be a non-empty list of states")
+    return [_floats(x, f"{where}.initial_states[{j}]") for j, x in enumerate(states)]
+
+
 def _steps_of(seg: dict, where: str, ts: float | None) -> int:
     if "duration_s" in seg:
         if ts is None:
@@ -137,19 +187,44 @@ def _steps_of(seg: dict, where: str, ts: float | None) -> int:
     return _positive_int(_need(seg, "steps", where), f"{where}.steps")
 
 
+_CENTRE_FIELDS = {"output", "gain", "damping", "position"}
+
+
+def _centre(seg: dict, where: str, values, ts) -> Centring | None:
+    doc = seg.get("centre")
+    if doc is None:
+        return None
+    where = f"{where}.centre"
+    if not isinstance(doc, dict) or not isinstance(doc.get("output"), str):
+        raise ExcitationProtocolError(f"{where}: must be a mapping with 'output' (a name), 'gain', 'damping'")
+    unknown = sorted(set(doc) - _CENTRE_FIELDS)
+    if unknown:
+        raise ExcitationProtocolError(f"{where}: unknown field(s) {unknown}; known: {sorted(_CENTRE_FIELDS)}")
+    if ts is None:
+        raise ExcitationProtocolError(f"{where}: needs the plant's Ts (field 'ts')")
+    gain, damping = (_float(doc.get(k, 0.0), f"{where}.{k}") for k in ("gain", "damping"))
+    if gain < 0 or damping < 0:
+        raise ExcitationProtocolError(f"{where}: gain and damping must be >= 0, got {gain}, {damping}")
+    return Centring(doc["output"], gain, damping, ts, min(values), max(values),
+                    _float(doc.get("position", 0.0), f"{where}.position"))
+
+
 def _expand(seg: dict, where: str, rng, actions, ts) -> list[PlannedEpisode]:
     kind = _need(seg, "type", where)
     values = _floats(seg.get("values", actions), f"{where}.values")
-    if kind == "random_every_step":
+    centre = _centre(seg, where, values, ts)
+    if centre is not None and kind == "free_runs":
+        raise ExcitationProtocolError(f"{where}.centre: a free run has a constant input; centre is for random "
+                                      "and heuristic segments")
+    if kind in ("random_every_step", "random_held"):
         n = _steps_of(seg, where, ts)
-        u = tuple(float(v) for v in rng.choice(values, n))
-        return [PlannedEpisode(kind, _parse_reset(seg, where), n, u)]
-    if kind == "random_held":
-        n = _steps_of(seg, where, ts)
-        hold = _positive_int(_need(seg, "hold", where), f"{where}.hold")
-        levels = rng.choice(values, -(-n // hold))
-        u = tuple(float(v) for v in np.repeat(levels, hold)[:n])
-        return [PlannedEpisode(kind, _parse_reset(seg, where), n, u)]
+        hold = _positive_int(_need(seg, "hold", where), f"{where}.hold") if kind == "random_held" else 1
+        episodes = []
+        for reset in _resets(seg, where):  # one episode per initial state, inputs drawn in that order
+            levels = rng.choice(values, -(-n // hold)) if hold > 1 else rng.choice(values, n)
+            u = tuple(float(v) for v in np.repeat(levels, hold)[:n])
+            episodes.append(PlannedEpisode(kind, reset, n, u, centre=centre))
+        return episodes
     if kind == "free_runs":
         n = _steps_of(seg, where, ts)
         u0 = _float(seg.get("u", 0.0), f"{where}.u")
@@ -165,7 +240,7 @@ def _expand(seg: dict, where: str, rng, actions, ts) -> list[PlannedEpisode]:
         if not isinstance(name, str) or name not in HEURISTICS:
             raise ExcitationProtocolError(f"{where}.name: unknown heuristic {name!r}; known: {sorted(HEURISTICS)}")
         n = _steps_of(seg, where, ts)
-        return [PlannedEpisode(kind, _parse_reset(seg, where), n, None, name)]
+        return [PlannedEpisode(kind, _parse_reset(seg, where), n, None, name, centre)]
     raise ExcitationProtocolError(
         f"{where}.type: unknown segment type {kind!r}; known: random_every_step, "
         "random_held, free_runs, heuristic"

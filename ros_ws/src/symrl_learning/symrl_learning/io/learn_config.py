@@ -33,13 +33,15 @@ import numpy as np
 from symrl_common.numbers import is_finite_number
 from symrl_learning.core.criterion import Criterion
 from symrl_learning.core.narx import LayoutError, NarxLayout
-from symrl_learning.core.reward import QuadraticReward, RewardError, parse_reward
+from symrl_learning.core.reward import ExpressionReward, QuadraticReward, RewardError, parse_reward
+from symrl_learning.core.value_inputs import ValueInputs
 from symrl_learning.io.yamlfile import bool_fix, read_yaml
 from symrl_learning.learners import BASIS_METHODS
 from symrl_learning.learners import METHODS as MODEL_METHODS
 from symrl_learning.learners.basis import named_features
 from symrl_learning.sngp import resolve_function_set
-from symrl_learning.sngp.search import DEFAULT_MAX_CANCELLATION
+from symrl_learning.sngp.population import Layout
+from symrl_learning.sngp.search import DEFAULT_MAX_CANCELLATION, Search
 from symrl_plants.specs import SPECS, spec_of
 
 FORMAT = "symrl.learn/1"
@@ -191,7 +193,7 @@ class LearnConfig:
     model: ModelSearch
     value: ValueSearch
     actions: tuple[float, ...]
-    reward: QuadraticReward
+    reward: QuadraticReward | ExpressionReward
     selection: Selection
     check: PhysicalCheck
     rows: RowRules
@@ -463,14 +465,14 @@ def _layout(top: _Section, spec, plant: str):
     return layout, lag_search, tuple(angles)
 
 
-def _reward(top: _Section, layout: NarxLayout, angles: tuple[str, ...]) -> QuadraticReward:
+def _reward(top: _Section, layout: NarxLayout, angles: tuple[str, ...]) -> QuadraticReward | ExpressionReward:
     source = top.where
     try:
         reward = parse_reward(top.raw("reward"), f"{source}.reward")
         if reward.angles and tuple(reward.angles) != angles:
             raise RewardError(f"{source}.reward.angles: declare periodic outputs once, in {source}.angles")
         if angles:
-            reward = QuadraticReward(reward.terms, reward.on, angles)
+            reward = reward.with_angles(angles)
         reward.bind(layout, f"{source}.reward")
     except RewardError as err:
         raise ConfigError(str(err)) from None
@@ -500,18 +502,37 @@ def _selection(sec: _Section, layout: NarxLayout) -> Selection:
     return out
 
 
-def _physical_check(sec: _Section, spec, plant: str, input_delay: int) -> PhysicalCheck:
-    """The section's starts (only for a plant with a simulation model) and its criterion (defaults without
-    the section: ``selection.check_top`` judges by it on the model)."""
-    if sec.doc and (spec is None or spec.model is None):
-        raise ConfigError(f"{sec.where}: the plant {plant!r} has no simulation model in "
-                          "symrl_plants, so there is nothing to check on; remove the section")
-    states = sec.vectors("initial_states", len(spec.simulator().state_names), default=()) if sec.doc else ()
+def _physical_check(sec: _Section, spec, plant: str, input_delay: int, layout: NarxLayout) -> PhysicalCheck:
+    """The section's starts (only for a plant with a simulation model) and its criterion, which also judges
+    ``selection.check_top`` on the model: so a plant of one's own may give the criterion without starts
+    (defaults without the section)."""
+    simulated = spec is not None and spec.model is not None
+    if "initial_states" in sec.doc and not simulated:
+        raise ConfigError(f"{sec.where}.initial_states: the plant {plant!r} has no simulation model in "
+                          "symrl_plants, so there is nothing to check on; leave initial_states out (the "
+                          "criterion's fields still judge selection.check_top on the model)")
+    states = sec.vectors("initial_states", len(spec.simulator().state_names), default=()) if simulated else ()
+    keep = _domain(sec.section("keep_within", {}), layout)
     criterion = Criterion(duration_s=sec.float("duration_s", 0.0, 3600.0, default=5.0, open_lo=True),
                           tolerance=sec.float("tolerance", 0.0, math.inf, default=0.1, open_lo=True),
                           reach_within_s=sec.float("reach_within_s", 0.0, 3600.0, default=5.0, open_lo=True),
-                          start_at_rest=sec.bool("start_at_rest", default=False), input_delay=input_delay)
+                          start_at_rest=sec.bool("start_at_rest", default=False), input_delay=input_delay,
+                          keep_within=tuple((name, lo, hi) for name, (lo, hi) in keep.items()))
+    if spec is not None:
+        criterion = criterion.with_limits(spec.output_limits)
     return PhysicalCheck(states, criterion)
+
+
+def _check_population(where: str, settings: SngpSettings, n_vars: int) -> None:
+    """The population must hold the search's inputs and its fixed nodes (sngp/population.py): checked here,
+    before any work starts, not in the first run."""
+    d = Search()
+    try:
+        Layout.for_size(settings.population_size, n_vars, d.n_head, d.n_constants, d.n_transformed)
+    except ValueError as err:
+        least = n_vars + d.n_head + d.n_constants + d.n_transformed
+        raise ConfigError(f"{where}.population_size: {err}; with these {n_vars} inputs it must be at least "
+                          f"{least}") from None
 
 
 def _rows(model: _Section, value: _Section, layout: NarxLayout) -> RowRules:
@@ -549,11 +570,14 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
         subsample=None if subsample is None else top.int("subsample", 10),
         seed=top.int("seed", 0, default=0),
         model=_model_search(model, layout), value=value_settings, actions=actions, reward=reward,
-        selection=_selection(sel, layout), check=_physical_check(check, spec, plant, input_delay),
+        selection=_selection(sel, layout), check=_physical_check(check, spec, plant, input_delay, layout),
         rows=_rows(model, value, layout), angles=angles, preset=preset, lag_search=lag_search,
     )
     for sec in (top, split, sel, model, value, check):
         sec.done()
+    if cfg.model.method == "sngp":
+        _check_population(model.where, cfg.model, len(layout.columns))
+    _check_population(value.where, cfg.value, len(ValueInputs(layout, angles).names))
     return cfg
 
 

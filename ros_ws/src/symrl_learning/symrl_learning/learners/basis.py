@@ -7,12 +7,11 @@ are the very nodes a model file holds and they evaluate with the same
 
 from __future__ import annotations
 
-import re
 from itertools import combinations_with_replacement
 
 import numpy as np
 
-from symrl_learning.sngp.expression import evaluate, parse
+from symrl_learning.sngp.expression import evaluate, parse, parse_named
 from symrl_learning.sngp.functions import resolve_function_set
 
 # Unary functions that the monomials already hold (square(x) = x * x); not added twice.
@@ -37,20 +36,7 @@ def named_features(texts, variables) -> list:
     the expression grammar, so a model file that holds them loads without executing code.
 
     ValueError naming the entry: a name that is not a column, or a text outside the grammar."""
-    variables = list(variables)
-    # Longest name first, so alpha[k-1] is never read as alpha[k] followed by text.
-    names = sorted(variables, key=len, reverse=True)
-    pattern = re.compile("|".join(re.escape(n) for n in names))
-    out = []
-    for text in texts:
-        if not isinstance(text, str):
-            raise ValueError(f"{text!r} is not a text")
-        coded = pattern.sub(lambda m: f" x{variables.index(m.group(0))} ", text)
-        try:
-            out.append(parse(coded, n_vars=len(variables)))
-        except ValueError as err:
-            raise ValueError(f"{text!r}: {err} (the columns are {variables})") from None
-    return out
+    return [parse_named(text, variables) for text in texts]
 
 
 def basis_matrix(features, X: np.ndarray) -> np.ndarray:

@@ -76,9 +76,13 @@ class RosRun:
 def judge(plant, policy: GreedyPolicy, starts, run: Rollout, criterion: Criterion = Criterion(),
           baseline: Rollout | None = None) -> list[StartResult]:
     """Per-start figures of closed-loop runs of ``policy`` on ``plant`` (any engine), by ``criterion``'s
-    tolerance and reach time (the hopper: whether it keeps hopping)."""
+    tolerance and reach time (the hopper: whether it keeps hopping); a run that leaves the criterion's or
+    the plant spec's output limits fails."""
     spec = spec_of(plant.name)
     hopping = spec is not None and spec.criterion == "keeps_hopping"
+    if spec is not None:
+        criterion = criterion.with_limits(spec.output_limits)
+    inside = criterion.inside(policy.layout.outputs, run.y)
     out_i = policy.reward.output_index
     reward = policy.reward.spec
     rewards = rewards_along(policy.reward, policy.layout, run.y, run.u)
@@ -88,7 +92,7 @@ def judge(plant, policy: GreedyPolicy, starts, run: Rollout, criterion: Criterio
         y = run.y[i, :, out_i]
         err = reward.error(y)  # to the tracked reference; wrapped where the output is an angle
         settle = settle_time(run.t, err, criterion.tolerance)
-        ok = keeps_hopping(y, plant.ts) if hopping else criterion.reached(settle)
+        ok = bool(inside[i]) and (keeps_hopping(y, plant.ts) if hopping else criterion.reached(settle))
         results.append(StartResult(list(map(float, x0)), settle, steady_state_error(err),
                                    float(np.sum(rewards[i])), ok,
                                    None if base is None else float(np.sum(base[i]))))

@@ -237,6 +237,21 @@ def parse(text: str, n_vars: int | None = None) -> Node:
     return _Parser(text, n_vars).parse()
 
 
+def parse_named(text: str, variables) -> Node:
+    """An expression written in named variables (``sign(alpha[k] - alpha[k-1])``), variable i of
+    ``variables`` read as x<i>; ExpressionError naming the text and the names when it is not in the grammar."""
+    variables = list(variables)
+    if not isinstance(text, str):
+        raise ExpressionError(f"{text!r} is not a text")
+    # Longest name first, so alpha[k-1] is never read as alpha[k] followed by text.
+    pattern = re.compile("|".join(re.escape(n) for n in sorted(variables, key=len, reverse=True)))
+    coded = pattern.sub(lambda m: f" x{variables.index(m.group(0))} ", text)
+    try:
+        return parse(coded, n_vars=len(variables))
+    except ExpressionError as err:
+        raise ExpressionError(f"{text!r}: {err} (the variables are {variables})") from None
+
+
 # --------------------------------------------------------------- evaluating
 
 
