@@ -127,6 +127,7 @@ def main():
     common.add_preset(ap)
     ap.add_argument("--arm", help="an arm policy.json (required but with --preset tiny: TINY_POLICY)")
     ap.add_argument("--hopper", help="a hopper policy.json")
+    ap.add_argument("--cartpole", help="a cart-pole policy.json (compute only)")
     ap.add_argument("--seconds", type=float, help="duration of each ROS run (default 120; --preset tiny: 3)")
     ap.add_argument("--steps", type=int, help="decisions timed per policy (default 3000; --preset tiny: 300)")
     ap.add_argument("--online-bag", help="a third pass: the online learner relearns beside the loop from this "
@@ -142,11 +143,11 @@ def main():
     common.print_machine()
 
     print("policy compute per step (in-process, decide()):")
-    for name, path in (("arm", args.arm), ("hopper", args.hopper)):
+    for name, path in (("arm", args.arm), ("hopper", args.hopper), ("cartpole", args.cartpole)):
         if path:
             s = common.spread(compute_times(path, args.steps) * 1e3)
             p50, p99 = s["p50_ms"], s["p99_ms"]
-            print(f"  {name:6s} p50 {p50:.3f} ms  p99 {p99:.3f} ms  max {s['max_ms']:.3f} ms  "
+            print(f"  {name:8s} p50 {p50:.3f} ms  p99 {p99:.3f} ms  max {s['max_ms']:.3f} ms  "
                   f"(target p99 < 1 ms: {'met' if p99 < 1 else 'NOT met'})")
     cores = max(1, (os.cpu_count() or 2) - 1)
     passes = [("idle", 0, None), (f"{cores} other core(s) loaded", cores, None)]

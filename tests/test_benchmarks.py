@@ -72,7 +72,7 @@ def test_bench_latency(ros_domain):
 @pytest.mark.ros
 def test_bench_realtime(ros_domain):
     out = bench("bench_realtime.py")
-    figure(out, rf"^  arm    p50 {NUMBER} ms  p99 {NUMBER} ms  max .*\(target p99 < 1 ms: (met|NOT met)\)",
+    figure(out, rf"^  arm\s+p50 {NUMBER} ms  p99 {NUMBER} ms  max .*\(target p99 < 1 ms: (met|NOT met)\)",
            0.0, 100.0, group=2)
     loops = re.findall(rf"ROS realtime loop, .*: (\d+) steps, latency p50 {NUMBER} ms p99 {NUMBER} ms .*"
                        r"\(target p99 < 5 ms, no misses: (?:met|NOT met)\)", out)

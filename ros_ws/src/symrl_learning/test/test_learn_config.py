@@ -150,9 +150,10 @@ def test_a_plant_specs_output_limits_join_the_criterion():
     assert "x inside (-1.5, 1.5)" in cfg.criterion.describe()
 
 
-@pytest.mark.parametrize("section,size,least", [("model", 75, 76), ("value", 60, 76)])
+@pytest.mark.parametrize("section,size,least", [("model", 77, 78), ("value", 60, 78)])
 def test_a_population_too_small_for_the_inputs_is_refused_before_work_starts(section, size, least):
-    """Six model inputs (x, theta two lags each, u[k-1], u[k]) and the search's 70 fixed nodes need 76."""
+    """Eight model inputs (x, theta three lags each, u[k-1], u[k]; V: x's lags, sin, cos and two steps of
+    theta, u[k-1]) and the search's 70 fixed nodes need 78."""
     doc = load_yaml_text((CONFIG / "learn_cartpole.yaml").read_text())
     doc[section]["population_size"] = size
     message = refused(doc)

@@ -77,17 +77,8 @@ def wrap(angle):
     return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2 * np.pi)
 
 
-@dataclass(frozen=True)
-class QuadraticReward:
-    terms: tuple[Term, ...]
-    on: str = "current"
-    angles: tuple[str, ...] = ()
-    short_form: bool = False  # written back as quadratic_tracking (the paper's form it was read from)
-
-    @property
-    def tracked(self) -> Term:
-        """The first error term: the output and reference a closed loop is judged by."""
-        return next(t for t in self.terms if t.kind == "error")
+class _Judged:
+    """What closed loops are judged and plotted by: the tracked error term (``tracked``) of a reward."""
 
     @property
     def output(self) -> str:
@@ -99,9 +90,21 @@ class QuadraticReward:
 
     def error(self, y, output: str | None = None):
         """y minus the tracked reference, wrapped where the output is an angle."""
-        output = output or self.output
         e = np.asarray(y, dtype=float) - self.reference
-        return wrap(e) if output in self.angles else e
+        return wrap(e) if (output or self.output) in self.angles else e
+
+
+@dataclass(frozen=True)
+class QuadraticReward(_Judged):
+    terms: tuple[Term, ...]
+    on: str = "current"
+    angles: tuple[str, ...] = ()
+    short_form: bool = False  # written back as quadratic_tracking (the paper's form it was read from)
+
+    @property
+    def tracked(self) -> Term:
+        """The first error term: the output and reference a closed loop is judged by."""
+        return next(t for t in self.terms if t.kind == "error")
 
     def with_angles(self, angles) -> "QuadraticReward":
         """The reward with these periodic outputs; written back in the general form (the short one has no
@@ -137,26 +140,13 @@ def expression_variables(layout: NarxLayout) -> tuple[str, ...]:
 
 
 @dataclass(frozen=True)
-class ExpressionReward:
+class ExpressionReward(_Judged):
     """rho = an expression of the regressor, the input and the next outputs; judged by ``target``."""
 
     text: str
     tracked: Term  # the error term closed loops are judged and plotted by (its weight unused)
     angles: tuple[str, ...] = ()
     on: str = field(default="current", init=False)  # the target is judged on the current sample
-
-    @property
-    def output(self) -> str:
-        return self.tracked.output
-
-    @property
-    def reference(self) -> float:
-        return self.tracked.reference
-
-    def error(self, y, output: str | None = None):
-        """y minus the target's reference, wrapped where the output is an angle."""
-        e = np.asarray(y, dtype=float) - self.reference
-        return wrap(e) if (output or self.output) in self.angles else e
 
     def with_angles(self, angles) -> "ExpressionReward":
         return ExpressionReward(self.text, self.tracked, tuple(angles))
