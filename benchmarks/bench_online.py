@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Learning while controlling (issue: online), adaptation figures: a policy learnt on the nominal arm
 adapted to an arm off nominal from closed-loop batches, judged on the changed plant from the 16 paper
-starts (reach pi/4 within 5 s and stay).
+starts (reach pi/4 within 5 s and stay); with --config, any simulated plant's task, judged by that config's
+physical check (learn_cartpole.yaml: a cart-pole off nominal, --physics l=0.66 ...).
 
   source scripts/env.sh
   python benchmarks/bench_online.py --policy out/arm/learn/policy.json --bag out/arm/bag [--physics m=0.066]
@@ -99,6 +100,15 @@ def excite(path: Path, plant, protocol: Path, seed: int) -> int:
     return n
 
 
+def batch_starts(plant, spec, rng, n: int) -> np.ndarray:
+    """n starts at rest: the plant's default state with each angle drawn anywhere on the circle (the arm: its
+    angle; the cart-pole: the pole, the cart at the centre)."""
+    x = np.tile(np.asarray(plant.default_state, dtype=float), (n, 1))
+    for name in spec.angles:
+        x[:, plant.output_index[list(spec.outputs).index(name)]] = rng.uniform(-np.pi, np.pi, n)
+    return x
+
+
 def judge(plant, cfg, path):
     res, _ = evaluate_starts(plant, load_policy(path).policy, cfg.check.initial_states, cfg.criterion)
     return sum(r.reached for r in res), float(np.median([r.steady_state_error for r in res]))
@@ -173,7 +183,8 @@ def main(argv=None) -> int:
           f"{'cold' if args.cold else 'warm'} V, {'fresh' if args.fresh_populations else 'continued'} populations, "
           f"batches of {per_batch} x {ep_steps + 1} samples, "
           f"epsilon {args.exploration}, seed {args.seed}", flush=True)
-    print(f"batch 0: {samples} samples, {'the excitation' if args.from_nothing else 'nominal'} policy: {reached}/16 "
+    n_starts = len(cfg.check.initial_states)
+    print(f"batch 0: {samples} samples, {'the excitation' if args.from_nothing else 'nominal'} policy: {reached}/{n_starts} "
           f"starts, median steady-state error {sse:.3f} rad", flush=True)
     curve = [{"batch": 0, "samples": samples, "reached": reached, "sse": sse}]
     batches, t0 = [], time.monotonic()
@@ -184,7 +195,7 @@ def main(argv=None) -> int:
         while samples + per_batch * (ep_steps + 1) <= args.max_samples:
             b += 1
             # Starts at rest anywhere on the circle (a simulator may reset between episodes).
-            starts = np.column_stack([rng.uniform(-np.pi, np.pi, per_batch), np.zeros(per_batch)])
+            starts = batch_starts(plant, spec_of(cfg.plant), rng, per_batch)
             run = rollout(PhysicalPlant(plant), Explore(load_policy(current).policy, args.exploration, rng),
                           starts, ep_steps)
             samples += write_batch(out / f"batch_{b:04d}", run, cfg.layout.outputs, cfg.ts, cfg.plant)
@@ -215,14 +226,15 @@ def main(argv=None) -> int:
                   f"(current {fig['current_rmse_held_out']:.3g}), candidate reward {fig['candidate_reward']:.4g} "
                   f"(current {fig['current_reward']:.4g}; on the current model {fig['candidate_reward_on_current']:.4g} "
                   f"against {fig['current_reward_on_current']:.4g}): {'SWAPPED' if ok else 'kept'}; "
-                  f"{reached}/16 starts, median steady-state error {sse:.3f} rad"
-                  + ("" if ok else f" (the candidate: {cand_reached}/16, {cand_sse:.3f} rad; {why})")
+                  f"{reached}/{n_starts} starts, median steady-state error {sse:.3f} rad"
+                  + ("" if ok else f" (the candidate: {cand_reached}/{n_starts}, {cand_sse:.3f} rad; {why})")
                   + f"; relearn {wall:.0f} s", flush=True)
-    first = next((r for r in curve if r["reached"] == 16), None)
-    print(f"16/16 after {first['samples']} samples{' in all (the excitation included)' if args.from_nothing else ' of closed loop'}"
+    first = next((r for r in curve if r["reached"] == n_starts), None)
+    every = f"{n_starts}/{n_starts}"
+    print(f"{every} after {first['samples']} samples{' in all (the excitation included)' if args.from_nothing else ' of closed loop'}"
           if first else
-          f"16/16 not reached within {samples} samples (best {max(r['reached'] for r in curve)}/16)",
-          f"(target: 16/16 within {'1000 samples in all' if args.from_nothing else '600 samples'}); "
+          f"{every} not reached within {samples} samples (best {max(r['reached'] for r in curve)}/{n_starts})",
+          f"(target: {every} within {'1000 samples in all' if args.from_nothing else '600 samples'}); "
           f"total {time.monotonic() - t0:.0f} s", flush=True)
     if not args.keep:
         shutil.rmtree(root)
