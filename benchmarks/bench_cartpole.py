@@ -19,11 +19,9 @@ far from converged it is.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from dataclasses import replace
-from pathlib import Path
 
 import common
 import numpy as np
@@ -35,6 +33,7 @@ from symrl_learning.io.policy_file import load_policy
 from symrl_learning.pipeline.collect import collect, episode_samples
 from symrl_learning.pipeline.evaluation import evaluate_starts
 from symrl_learning.pipeline.learn import learn
+from symrl_learning.report.metrics import settle_time
 from symrl_learning.report.tables import markdown_table
 from symrl_plants.specs import CARTPOLE, make_plant
 
@@ -50,17 +49,14 @@ def reference(cfg, plant, starts, n: int, mpc: SamplingMpc, criterion):
     t0 = time.perf_counter()
     runs = run_mpc(plant, cfg.reward.bind(cfg.layout), cfg.layout, cfg.actions, starts, n, mpc)
     err = cfg.reward.error(runs.y[:, :, cfg.layout.outputs.index(cfg.reward.output)])
-    settled = np.all(np.abs(err[:, int(round(criterion.reach_within_s / plant.ts)):]) < criterion.tolerance, axis=1)
+    t = np.arange(n + 1) * plant.ts
+    settled = np.array([criterion.reached(settle_time(t, e, criterion.tolerance)) for e in err])
     reached = int(np.sum(settled & criterion.inside(cfg.layout.outputs, runs.y)))
     return runs, reached, time.perf_counter() - t0
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", type=Path, help="where the runs write (required but with --preset tiny: a temporary one)")
-    common.add_seeds(ap)
-    common.add_preset(ap, "demo", learn=True)
-    common.add_jobs(ap)
+    ap = common.learning_parser(__doc__, "demo")
     args = common.sized(ap.parse_args(argv), {"seeds": [0, 1, 2], "starts": 100, "mpc": (MPC, MPC_SMALL)},
                         {"seeds": [0], "starts": 4, "mpc": (MPC_SMALL,)})
     if common.out_of(ap, args, "bench_cartpole") is None:

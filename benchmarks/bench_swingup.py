@@ -68,11 +68,7 @@ def swingup_config(share: Path, preset: str):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", type=Path, help="where the runs write (required but with --preset tiny: a temporary one)")
-    common.add_seeds(ap)
-    common.add_preset(ap, "demo", learn=True)
-    common.add_jobs(ap)
+    ap = common.learning_parser(__doc__, "demo")
     ap.add_argument("--grid", type=grid_of, help="the DP grid, ANGLESxVELOCITIES (default 360x241; tiny: 90x61)")
     args = common.sized(ap.parse_args(argv), {"seeds": [0, 1, 2], "grid": Grid()},
                         {"seeds": [0], "grid": Grid(90, 61)})

@@ -97,6 +97,17 @@ def print_machine() -> None:
 
 # ------------------------------------------------------------------ arguments
 
+def learning_parser(doc: str, preset: str) -> argparse.ArgumentParser:
+    """The arguments every bench that records and learns per seed takes: --out, --seeds, --preset (the learn
+    config's, default ``preset``), --jobs."""
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", type=Path, help="where the runs write (required but with --preset tiny: a temporary one)")
+    add_seeds(ap)
+    add_preset(ap, preset, learn=True)
+    add_jobs(ap)
+    return ap
+
+
 def add_preset(ap: argparse.ArgumentParser, default: str = "full", learn: bool = False) -> None:
     """--preset: 'tiny' is the smoke run (small sizes, seconds to a minute). With ``learn``, the option is also
     the learn config's preset (its own 'tiny' included), as it was before the smoke mode."""

@@ -155,7 +155,7 @@ class ExpressionReward(_Judged):
         return {"type": "expression", "expression": self.text, "angles": list(self.angles),
                 "target": {"output": self.output, "reference": self.reference}}
 
-    def bind(self, layout: NarxLayout, where: str = "reward") -> "BoundReward":
+    def bind(self, layout: NarxLayout, where: str = "reward") -> "BoundExpression":
         if self.output not in layout.outputs:
             raise RewardError(f"{where}.target.output: {self.output!r} is not an output of the model "
                               f"{list(layout.outputs)}")
@@ -163,10 +163,10 @@ class ExpressionReward(_Judged):
             if a not in layout.outputs:
                 raise RewardError(f"{where}.angles: {a!r} is not an output of the model {list(layout.outputs)}")
         try:
-            parse_named(self.text, expression_variables(layout))
+            node = parse_named(self.text, expression_variables(layout))
         except ExpressionError as err:
             raise RewardError(f"{where}.expression: {err}") from None
-        return BoundReward(self, layout)
+        return BoundExpression(self, layout, node)
 
 
 def QuadraticTracking(output: str, reference: float, weight: float = 1.0, input_weight: float = 0.0,
@@ -181,15 +181,10 @@ def QuadraticTracking(output: str, reference: float, weight: float = 1.0, input_
 class BoundReward:
     """A reward tied to a layout's columns; evaluates vectorised over rows."""
 
-    def __init__(self, spec, layout: NarxLayout):
+    def __init__(self, spec: QuadraticReward, layout: NarxLayout):
         self.spec = spec
         self.layout = layout
         self.output_index = layout.outputs.index(spec.output)  # the tracked output
-        self._expression = None
-        if isinstance(spec, ExpressionReward):
-            self._expression = parse_named(spec.text, expression_variables(layout))
-            self._terms = []
-            return
         cols = layout.output_columns()
         # (kind, weight, where y is, where y_prev is, reference, wrapped) per term
         self._terms = []
@@ -201,11 +196,6 @@ class BoundReward:
             self._terms.append((t, i, cols[i]))
 
     def __call__(self, xi: np.ndarray, u: np.ndarray, y_next: np.ndarray) -> np.ndarray:
-        if self._expression is not None:
-            xi = np.atleast_2d(np.asarray(xi, dtype=float))
-            X = np.column_stack([xi, np.asarray(u, dtype=float).reshape(len(xi)),
-                                 np.asarray(y_next, dtype=float).reshape(len(xi), -1)])
-            return evaluate(self._expression, X)
         current = self.spec.on == "current"
         total = None
         for t, i, c in self._terms:
@@ -222,6 +212,20 @@ class BoundReward:
             part = t.weight * v**2
             total = part if total is None else total + part
         return -total
+
+
+class BoundExpression:
+    """An expression reward tied to a layout's columns (``BoundReward``'s interface)."""
+
+    def __init__(self, spec: ExpressionReward, layout: NarxLayout, node):
+        self.spec, self.layout, self._node = spec, layout, node
+        self.output_index = layout.outputs.index(spec.output)  # the target's output
+
+    def __call__(self, xi: np.ndarray, u: np.ndarray, y_next: np.ndarray) -> np.ndarray:
+        xi = np.atleast_2d(np.asarray(xi, dtype=float))
+        X = np.column_stack([xi, np.asarray(u, dtype=float).reshape(len(xi)),
+                             np.asarray(y_next, dtype=float).reshape(len(xi), -1)])
+        return evaluate(self._node, X)
 
 
 _TERM_FIELDS = {"output", "reference", "weight", "difference", "input"}

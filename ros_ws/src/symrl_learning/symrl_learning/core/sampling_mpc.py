@@ -19,7 +19,7 @@ registries (do-mpc, acados) are gradient-based on continuous inputs and need a C
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -91,8 +91,7 @@ def run_mpc(plant, reward, layout: NarxLayout, actions, starts, n_steps: int, mp
     judges a run: rewards_along the outputs and inputs, the plant at rest at its start before it."""
     actions = np.asarray(actions, dtype=float)
     rng = np.random.default_rng(mpc.seed)
-    planner = plant if mpc.planner_substeps is None else type(plant)(**{**plant.__dict__,
-                                                                        "substeps": mpc.planner_substeps})
+    planner = plant if mpc.planner_substeps is None else replace(plant, substeps=mpc.planner_substeps)
     x = np.array([plant.check_state(s) for s in starts]).T  # (n_state, S)
     s = x.shape[1]
     plan = np.full((s, mpc.horizon), int(np.argmin(np.abs(actions))))  # start from the smallest push

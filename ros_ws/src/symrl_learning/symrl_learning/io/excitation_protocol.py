@@ -79,12 +79,9 @@ class PlannedEpisode:
         if self.inputs is not None:
             u = self.inputs[k]
         else:
-            u = HEURISTICS[self.heuristic](*self._last_two(self.heuristic_output, names, history))
+            rule = HEURISTICS[self.heuristic]
+            u = rule(*self._last_two(rule.output, names, history))
         return u if self.centre is None else self.centre(u, *self._last_two(self.centre.output, names, history))
-
-    @property
-    def heuristic_output(self) -> str:
-        return HEURISTICS[self.heuristic].output
 
     @staticmethod
     def _last_two(output: str, names: Sequence[str], history: Sequence[np.ndarray]):
@@ -221,7 +218,7 @@ def _expand(seg: dict, where: str, rng, actions, ts) -> list[PlannedEpisode]:
         hold = _positive_int(_need(seg, "hold", where), f"{where}.hold") if kind == "random_held" else 1
         episodes = []
         for reset in _resets(seg, where):  # one episode per initial state, inputs drawn in that order
-            levels = rng.choice(values, -(-n // hold)) if hold > 1 else rng.choice(values, n)
+            levels = rng.choice(values, -(-n // hold))
             u = tuple(float(v) for v in np.repeat(levels, hold)[:n])
             episodes.append(PlannedEpisode(kind, reset, n, u, centre=centre))
         return episodes
