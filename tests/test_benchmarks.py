@@ -116,7 +116,10 @@ def test_bench_swingup(ros_domain):
     best = figure(out, rf"^optimum \(DP on a 90 x 61 grid .*\): mean return {NUMBER} over 200 steps", -1e4, 0.0)
     assert best < 0  # a quadratic cost: every return is negative
     figure(out, rf"^return: median {NUMBER}x the optimum, worst {NUMBER}x \(target <= 1.25x\)", 0.5, 1e4)
-    figure(out, r"^reached: median (\d+) of 16, worst \d+ \(target 16 of 16\)", 0, 16)
+    figure(out, r"^reached: 16 of 16 in (\d+) of 1 seeds, median \d+, worst \d+ \(target 16 of 16 in at least 9", 0, 1)
+    # The tiny preset judges on both its model runs: the V check_top picks on the best model alone is run too.
+    figure(out, r"^  check_top on the selected model alone, from the same runs: 16 of 16 in (\d+) of 1 seeds", 0, 1)
+    assert re.search(r"^seed 0: \d+ of 16 reached, .*; check_top on the selected model alone: \d+ of 16", out, re.M)
 
 
 @pytest.mark.ros

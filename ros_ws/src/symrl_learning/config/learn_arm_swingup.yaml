@@ -41,6 +41,10 @@ selection:
   # the model by the physical check's criterion (within 10 s, then within 0.1 rad): a policy that circles
   # the upright just wider than the tolerance, or parks off it, loses little reward (docs/design/swing-up.md).
   check_top: 20
+  # ... on each of the 3 best model runs, the policy planning on the best: a V that leans on where one model
+  # is wrong fails on another. Demo preset, seeds 0-9 (2026-12-25): 16 of 16 starts on the plant in 8 of 10
+  # seeds, against 6 of 10 judging on the best model alone (docs/benchmarks/swingup.md).
+  models: 3
 physical_check:
   initial_states: [[0.392699081698724, 0.0], [0.785398163397448, 0.0], [1.178097245096172, 0.0], [1.570796326794897, 0.0], [1.963495408493621, 0.0], [2.356194490192345, 0.0], [2.748893571891069, 0.0], [3.534291735288517, 0.0], [3.926990816987241, 0.0], [4.319689898685965, 0.0], [4.71238898038469, 0.0], [5.105088062083414, 0.0], [5.497787143782138, 0.0], [5.890486225480862, 0.0], [0.0, 0.0], [3.141592653589793, 0.0]]
   duration_s: 10.0

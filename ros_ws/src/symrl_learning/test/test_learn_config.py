@@ -287,6 +287,24 @@ def test_selection_check_top_is_off_by_default_and_checked():
     assert "selection.check_top: must be an integer >= 0, got -1" in refused(doc)
 
 
+def test_selection_models_judge_check_top_and_need_as_many_model_runs():
+    assert load_config(CONFIG / "learn_arm.yaml").selection.models == 1  # the selected model alone
+    doc = arm_doc()
+    doc["selection"].update(check_top=5, models=2)
+    assert parse_config(doc, "cfg.yaml").selection.models == 2
+    doc["selection"]["models"] = 3  # the tiny preset has 2 model runs: every preset is checked
+    assert "(preset tiny).selection.models: 3 process models to judge on" in refused(doc)
+    doc["selection"]["models"] = 0
+    assert "selection.models: must be an integer >= 1, got 0" in refused(doc)
+    doc["selection"].update(models=2, check_top=0)
+    assert "selection.models: 2 models judge selection.check_top; set check_top too" in refused(doc)
+    doc["selection"].update(check_top=5, models=doc["model"]["n_runs"] + 1)
+    assert f"selection.models: {doc['model']['n_runs'] + 1} process models to judge on" in refused(doc)
+    doc["selection"]["models"] = 2
+    doc["model"]["method"] = "least_squares"
+    assert "but model.method least_squares gives 1" in refused(doc)
+
+
 def test_value_start_is_zero_by_default_and_baseline_needs_a_plant_with_one():
     paper = load_config(CONFIG / "learn_hopper.yaml")
     assert paper.value.start == "zero" and paper.value.n_iterations == 100  # the paper's V_0 = 0

@@ -268,9 +268,9 @@ def test_learn_refits_sngp_s_best_run_and_the_lag_screen_inside_model_bounds(tmp
     cfg = replace(cfg, model=replace(cfg.model, functions=("mul", "add", "sub")))
     layout = NarxLayout(("alpha",), 2, 2, "u")
     train, val = build_dataset(episodes, layout).split(2 / 3, 0)
-    plain, _, _ = fit_process_model(replace(cfg, layout=layout), train, val, InlineExecutor())
+    plain = fit_process_model(replace(cfg, layout=layout), train, val, InlineExecutor()).model
     floor = replace(cfg.model, bounds={"alpha": (0.0, None)})
-    bounded, _, _ = fit_process_model(replace(cfg, layout=layout, model=floor), train, val, InlineExecutor())
+    bounded = fit_process_model(replace(cfg, layout=layout, model=floor), train, val, InlineExecutor()).model
     # At this tiny budget the gain depends on the seed: measured over config seeds 0-7, the bounded refit's
     # validation RMSE was 4.0x to 1366x below the plain one's (seed 0: 5.5x) with the pinned numerics of
     # sngp/kernels.py, 2.5x to 547x with the BLAS ones before; a plain fit stays near 0.02 (it cannot

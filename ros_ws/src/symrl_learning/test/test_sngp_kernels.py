@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from symrl_learning.sngp import kernels
+from symrl_learning.sngp.functions import EXP_MAX, FUNCTIONS, LIMIT
+from symrl_learning.sngp.population import _transformed_output
 
 
 def dot_in_documented_order(a, b):
@@ -31,15 +33,16 @@ def test_dot_sums_in_its_documented_order_bit_for_bit(n):
 
 def test_matrix_kernels_are_their_dots_and_sums_in_order():
     rng = np.random.default_rng(1)
-    A, B, C = rng.standard_normal((3, 50)), rng.standard_normal((4, 50)), rng.standard_normal((3, 4))
-    out = np.empty((3, 4))
+    # 7 rows of B and 9 of A: the four-row blocks of dot_rows and the rows left over.
+    A, B, C = rng.standard_normal((9, 51)), rng.standard_normal((7, 51)), rng.standard_normal((3, 7))
+    out = np.empty((9, 7))
     kernels.rows_dot_rows(A, B, out)
-    assert all(out[i, j] == dot_in_documented_order(A[i], B[j]) for i in range(3) for j in range(4))
+    assert all(out[i, j] == dot_in_documented_order(A[i], B[j]) for i in range(9) for j in range(7))
     assert list(kernels.rows_dot(A, B[0])) == [dot_in_documented_order(r, B[0]) for r in A]
     combined = kernels.combine(C, B)
     for i in range(3):
-        expect = np.zeros(50)
-        for j in range(4):
+        expect = np.zeros(51)
+        for j in range(7):
             expect = expect + C[i, j] * B[j]
         assert np.array_equal(combined[i], expect)
 
@@ -92,3 +95,48 @@ def test_lstsq_unit_columns_solves_badly_scaled_columns_and_leaves_zero_ones_at_
     got = kernels.lstsq_unit_columns(np.column_stack([A, np.zeros(200)]), A @ x)
     np.testing.assert_allclose(got[:3], x, rtol=1e-10)
     assert got[3] == 0.0
+
+
+def _clipped(v):
+    return np.maximum(np.minimum(v, LIMIT), -LIMIT)
+
+
+# The numpy forms the compiled functions replaced (functions.py): the same bits are promised.
+NUMPY_FORMS = {
+    "+": lambda a, b: _clipped(a + b),
+    "-": lambda a, b: _clipped(a - b),
+    "*": lambda a, b: _clipped(a * b),
+    "square": lambda a: _clipped(a * a),
+    "cube": lambda a: _clipped(a * a * a),
+    "bent_identity": lambda a: _clipped((np.sqrt(a * a + 1.0) - 1.0) * 0.5 + a),
+    "sqrt": lambda a: np.sqrt(np.abs(a)),
+    "log": lambda a: _clipped(kernels.log(np.abs(a))),
+    "exp": lambda a: _clipped(kernels.exp(np.minimum(a, EXP_MAX))),
+}
+
+
+@pytest.mark.parametrize("name", sorted(NUMPY_FORMS))
+def test_the_compiled_functions_give_the_bits_of_their_numpy_form(name):
+    rng = np.random.default_rng(7)
+    edge = [0.0, -0.0, 1.0, -1.0, 1e-300, -1e-300, 5e-324, LIMIT, -LIMIT, 1e200, -1e200, 1e99, 700.0, 240.0,
+            np.nan, np.inf, -np.inf]
+    a = np.concatenate([edge, rng.standard_normal(500) * 10.0 ** rng.uniform(-12, 60, 500)])
+    b = np.concatenate([edge[::-1], rng.standard_normal(500) * 10.0 ** rng.uniform(-12, 60, 500)])
+    f = FUNCTIONS[name]
+    args = (a, b) if f.arity == 2 else (a,)
+    with np.errstate(all="ignore"):  # the edges overflow in numpy's temporaries, as meant
+        expect = NUMPY_FORMS[name](*args)
+    assert f.impl(*args).tobytes() == expect.tobytes()
+
+
+def test_a_transformed_variable_sums_its_terms_in_order_and_clips():
+    rng = np.random.default_rng(8)
+    X = rng.standard_normal((3, 40)) * 10.0 ** rng.uniform(-5, 5, (3, 40))
+    X[2, :4] = LIMIT
+    for c in ([0.3, 2.0, 0.0, -1e-3], [1e100, 1e5, 3.0, 7.0], [-2.0, 0.0, 0.0, 0.0]):
+        expect = np.full(40, c[0])
+        for j, cj in enumerate(c[1:]):
+            if cj != 0.0:
+                expect += cj * X[j]
+        got = _transformed_output(np.array(c), X)
+        assert got.tobytes() == _clipped(expect).tobytes()

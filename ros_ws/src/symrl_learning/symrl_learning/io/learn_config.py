@@ -115,6 +115,9 @@ class Selection:
     horizon: int  # steps
     # of this many best by reward, select by starts reached on the model (0: off; value_search.check_top)
     check_top: int = 0
+    # check_top judges on this many process models: each output's best runs by validation RMSE, the k-th
+    # model of the k-th best runs (1: the selected model alone, the paper's); a V must hold on them all
+    models: int = 1
 
 
 @dataclass(frozen=True)
@@ -496,10 +499,21 @@ def _actions(top: _Section, limits) -> tuple[float, ...]:
 
 def _selection(sec: _Section, layout: NarxLayout) -> Selection:
     out = Selection(initial_outputs=sec.vectors("initial_outputs", len(layout.outputs)),
-                    horizon=sec.int("horizon", 1), check_top=sec.int("check_top", 0, default=0))
+                    horizon=sec.int("horizon", 1), check_top=sec.int("check_top", 0, default=0),
+                    models=sec.int("models", 1, default=1))
     if not out.initial_outputs:
         raise ConfigError(f"{sec.where}.initial_outputs: needs at least one start")
+    if out.models > 1 and not out.check_top:
+        raise ConfigError(f"{sec.where}.models: {out.models} models judge selection.check_top; set check_top too")
     return out
+
+
+def _check_models(where: str, selection: Selection, model: ModelSearch) -> None:
+    """selection.models needs as many runs of the process model (model.method sngp: one fit otherwise)."""
+    runs = model.n_runs if model.method == "sngp" else 1
+    if selection.models > runs:
+        raise ConfigError(f"{where}.models: {selection.models} process models to judge on, but model.method "
+                          f"{model.method} gives {runs} (model.n_runs {model.n_runs})")
 
 
 def _physical_check(sec: _Section, spec, plant: str, input_delay: int, layout: NarxLayout) -> PhysicalCheck:
@@ -575,6 +589,7 @@ def _parse(doc: dict, source: str, preset: str | None) -> LearnConfig:
     )
     for sec in (top, split, sel, model, value, check):
         sec.done()
+    _check_models(sel.where, cfg.selection, cfg.model)
     if cfg.model.method == "sngp":
         _check_population(model.where, cfg.model, len(layout.columns))
     _check_population(value.where, cfg.value, len(ValueInputs(layout, angles).names))

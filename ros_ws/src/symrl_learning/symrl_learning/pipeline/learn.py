@@ -66,7 +66,8 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None, lag_t
     train, val = data.subset(train_rows), data.subset(val_rows)
     log.info(f"{len(data)} NARX rows from {len(bags)} bag(s): {len(train)} train, {len(val)} validation")
 
-    model, model_seconds, _ = fit_process_model(cfg, train, val, executor)
+    fit = fit_process_model(cfg, train, val, executor)
+    model, model_seconds = fit.model, fit.seconds
     # Free runs step through consecutive rows: those of the data before subsampling.
     multistep = multistep_errors(cfg, model, loaded_data.full, loaded_data.picked[val_rows])
     provenance = {"bags": loaded_data.info, "config": cfg.source, "preset": cfg.preset, "seed": cfg.seed,
@@ -76,7 +77,7 @@ def learn(bags, cfg: LearnConfig, out: Path, jobs: int = 1, executor=None, lag_t
     model.provenance = provenance
     save_model(partial / "model.json", model)
 
-    found = search_value(cfg, model, train.xi, executor)
+    found = search_value(cfg, model, train.xi, executor, judges=fit.judges)
     loaded = _write_policy(partial, cfg, model, found, provenance)
     summary = {
         "name": cfg.name, "plant": cfg.plant, "preset": cfg.preset, "jobs": executor.n_workers,

@@ -147,12 +147,13 @@ def relearn(cfg: LearnConfig, base_bags, batch_bags, current_path, out_dir, inde
     train, val = data.subset(tr), data.subset(va)
     search = model_search(cfg) if settings.warm_populations and cfg.model.method == "sngp" else None
     start, model_start = previous_populations(out_dir / POPULATIONS, search, cfg) if search else (None, "afresh")
-    model, _, states = fit_process_model(cfg, train, val, executor, weights=(w[tr], w[va]), start=start,
-                                         keep_states=search is not None)
+    fit = fit_process_model(cfg, train, val, executor, weights=(w[tr], w[va]), start=start,
+                            keep_states=search is not None)
+    model, states = fit.model, fit.states
     if states:
         save_populations(out_dir / POPULATIONS, search, states, {"online_batch": index, "config": cfg.source})
     v_start = current.value if current is not None and settings.warm_start else None
-    found = search_value(cfg, model, train.xi, executor, v_start)
+    found = search_value(cfg, model, train.xi, executor, v_start, judges=fit.judges)
     selection = found.selection
     v = SymbolicExpression.from_dict(found.selected.value)
     provenance = {"online_batch": index, "batches": [str(b) for b in batch_bags], "base_bags": [str(b) for b in base_bags],

@@ -4,6 +4,7 @@ free-run errors. No ROS."""
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -28,9 +29,21 @@ def model_search(cfg: LearnConfig) -> Search:
     return SNGPRegressor(**cfg.model.sngp_params(cfg.layout.columns)).search()
 
 
+@dataclass
+class ProcessFit:
+    """What ``fit_process_model`` gives."""
+
+    model: SymbolicModel  # the process model: each output's best run on validation
+    seconds: dict  # each output's run times (s)
+    states: dict  # each output's run states (keep_states), else {}
+    # selection.models of them, ``model`` first: the k-th of each output's k-th best run (what check_top
+    # judges a V on: runs disagree where the data do not hold them)
+    judges: list = field(default_factory=list)
+
+
 def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor, weights=None, start=None,
-                      keep_states=False):
-    """(the process model, each output's run times (s), each output's run states).
+                      keep_states=False) -> ProcessFit:
+    """The process model of the config's method, and, for SNGP, its runners-up (``ProcessFit``).
 
     ``weights``: (train, validation) row weights or None. SNGP only: ``start`` {output: [state structure
     per run]} continues those runs (a run without one, or beyond the list, starts afresh);
@@ -39,9 +52,11 @@ def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor
     layout = cfg.layout
     s = cfg.model
     if s.method != "sngp":
-        return (*_fit_library_model(cfg, train, val, weights), {})
+        model, seconds = _fit_library_model(cfg, train, val, weights)
+        return ProcessFit(model, seconds, {}, [model])
     params = s.sngp_params(layout.columns)
     models, metrics, seconds, states = {}, {}, {}, {}
+    ranked: dict[str, list] = {}  # per output: the runs' models, the best on validation first
     for i, name in enumerate(layout.outputs):
         runs_start = ((start or {}).get(name) or [])[:s.n_runs]
         runs_start = runs_start + [None] * (s.n_runs - len(runs_start)) if runs_start else None
@@ -65,12 +80,24 @@ def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor
             train_rmse = rmse(expr.predict(train.X), train.Y[:, i], w_train)
             log.info(f"model {name}: the best run refitted inside model.bounds {list(s.bounds[name])}: "
                 f"val RMSE {unbounded:.3e} -> {val_rmse:.3e}")
+        order = np.argsort(np.where(np.isfinite(runs.val_rmse), runs.val_rmse, np.inf), kind="stable")
+        ranked[name] = [expr] + [_bounded(cfg, name, runs.models[r].model_, train, i, w_train)
+                                 for r in order[1:cfg.selection.models]]
         models[name] = expr
         metrics[name] = _output_metrics(expr, train, val, i, w_train, val_rmse, train_rmse, list(runs.run_rmses))
         seconds[name] = [float(t) for t in runs.seconds]
         log.info(f"model {name}: best val RMSE {val_rmse:.3e}, median of the runs {runs.median_val_rmse:.3e}, "
             + _model_text(name, metrics[name]))
-    return SymbolicModel(layout, models, metrics), seconds, states
+    model = SymbolicModel(layout, models, metrics)
+    judges = [model] + [SymbolicModel(layout, {name: ranked[name][k] for name in layout.outputs})
+                        for k in range(1, cfg.selection.models)]
+    return ProcessFit(model, seconds, states, judges)
+
+
+def _bounded(cfg: LearnConfig, name: str, expr, train: NarxData, i: int, w_train):
+    """A run's model of output ``name`` as the best run's is kept: refitted inside model.bounds if it has any."""
+    bounds = cfg.model.bounds.get(name)
+    return expr if bounds is None else bounded.refit(expr, train.X, train.Y[:, i], bounds, w_train)
 
 
 def _fit_library_model(cfg: LearnConfig, train: NarxData, val: NarxData, weights=None):

@@ -184,15 +184,19 @@ def reached_on_model(cfg: LearnConfig, policy, model) -> int:
     return sum(r.reached for r in results)
 
 
-def check_top(cfg: LearnConfig, model, table, k: int) -> tuple[int, list[tuple[int, int]]]:
+def check_top(cfg: LearnConfig, model, table, k: int, judges=None) -> tuple[int, list[tuple[int, list[int]]]]:
     """``selection.check_top``: of the k V-functions with the highest reward, the one whose policy reaches the
-    most selection starts on the model (``reached_on_model``), ties to the higher reward; (its index in the
-    table, [(index, starts reached)] of the k, best reward first).
+    most selection starts (``reached_on_model``) on every model of ``judges`` (default: ``model`` alone), ties
+    to the most over them all, then to the higher reward; (its index in the table, [(index, [starts
+    reached on each judge])] of the k, best reward first).
 
-    The reward, a sum of squared errors over the selection horizon, hardly sees a policy that settles into a
-    small limit cycle about the reference, or parks just off it; the criterion does (docs/design/swing-up.md)."""
+    The policy always plans on ``model``; the judges play the plant. The reward, a sum of squared errors over
+    the selection horizon, hardly sees a policy that settles into a small limit cycle about the reference,
+    or parks just off it; the criterion does (docs/design/swing-up.md). One model cannot show a V that
+    leans on where it is wrong, where the data are thin; the runners-up of its runs differ there."""
     reward = cfg.reward.bind(cfg.layout)
     inputs = ValueInputs(cfg.layout, cfg.reward.angles)
+    judges = list(judges) if judges else [model]
     # V_0 = 0 is no candidate (search_value refuses to select it): it is not checked either.
     order = sorted((i for i in range(len(table)) if math.isfinite(table[i].score) and not table[i].is_zero),
                    key=lambda i: table[i].by_reward())
@@ -200,9 +204,9 @@ def check_top(cfg: LearnConfig, model, table, k: int) -> tuple[int, list[tuple[i
         raise LearnError("selection.check_top: no V-function but V_0 = 0 has a finite reward on the model")
     checked = []
     for i in order[:k]:
-        v = ValueFunction(SymbolicExpression.from_dict(table[i].value), inputs)
-        checked.append((i, reached_on_model(cfg, greedy_policy(cfg, model, v, reward), model)))
-    best = max(checked, key=lambda c: c[1])[0]  # max keeps the first of equals: the higher reward
+        policy = greedy_policy(cfg, model, ValueFunction(SymbolicExpression.from_dict(table[i].value), inputs), reward)
+        checked.append((i, [reached_on_model(cfg, policy, judge) for judge in judges]))
+    best = max(checked, key=lambda c: (min(c[1]), sum(c[1])))[0]  # max keeps the first of equals: the higher reward
     return best, checked
 
 
@@ -221,9 +225,10 @@ class ValueSearchResult:
         return self.table[self.best]
 
 
-def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor, v_start=None) -> ValueSearchResult:
+def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor, v_start=None, judges=None) -> ValueSearchResult:
     """Value iteration on the rows ``xi`` (those in value.domain), every V scored on ``model``;
-    ``v_start``: V_0 of every run (default 0)."""
+    ``v_start``: V_0 of every run (default 0); ``judges``: the models ``selection.check_top`` judges on
+    (``ProcessFit.judges``; default ``model`` alone)."""
     keep = cfg.rows.value_rows(cfg.layout, xi)
     if keep.sum() < cfg.min_rows:
         raise LearnError(f"{int(keep.sum())} training rows lie in value.domain {cfg.rows.value_domain}; "
@@ -244,10 +249,11 @@ def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor, v_start=None
         raise LearnError("every V-function diverged on the symbolic model; no policy to select")
     checked = None
     if cfg.selection.check_top:
-        best, checked = check_top(cfg, model, table, cfg.selection.check_top)
-        log.info(f"selection.check_top: starts reached on the model (of {len(cfg.selection.initial_outputs)}) by the "
-            f"{len(checked)} best V-functions by reward: {' '.join(str(n) for _, n in checked)}; selected "
-            f"number {[i for i, _ in checked].index(best) + 1}")
+        best, checked = check_top(cfg, model, table, cfg.selection.check_top, judges)
+        on = "the model" if len(checked[0][1]) == 1 else f"each of {len(checked[0][1])} models"
+        log.info(f"selection.check_top: starts reached on {on} (of {len(cfg.selection.initial_outputs)}) by the "
+            f"{len(checked)} best V-functions by reward: {' '.join('/'.join(map(str, n)) for _, n in checked)}; "
+            f"selected number {[i for i, _ in checked].index(best) + 1}")
     chosen = table[best]
     if chosen.is_zero:  # (a warm start's V_0 is the V it started from: a fair candidate)
         raise LearnError("the best V-function is V_0 = 0; value iteration found nothing better")
@@ -272,9 +278,15 @@ def search_value(cfg: LearnConfig, model, xi: np.ndarray, executor, v_start=None
                                     "discounted returns on the model and is a candidate itself.")
     if checked is not None:
         selection["check_top"] = [{"run": table[i].run, "iteration": table[i].iteration,
-                                   "cumulative_reward": table[i].score, "starts_reached_on_model": n}
+                                   "cumulative_reward": table[i].score, "starts_reached_on_model": n[0],
+                                   **({"starts_reached_on_models": n} if len(n) > 1 else {})}
                                   for i, n in checked]
-        selection["definition"] += (f" Of the {len(checked)} best by it, the one reaching the most starts on the "
-                                    f"model ({cfg.criterion.describe()}) "
-                                    "is selected; ties: the higher reward.")
+        if len(checked[0][1]) == 1:
+            selection["definition"] += (f" Of the {len(checked)} best by it, the one reaching the most starts on the "
+                                        f"model ({cfg.criterion.describe()}) is selected; ties: the higher reward.")
+        else:
+            selection["definition"] += (
+                f" Of the {len(checked)} best by it, the one whose policy (planning on the model) reaches the most "
+                f"starts ({cfg.criterion.describe()}) on the worst of {len(checked[0][1])} models (the best runs' "
+                "k-th models) is selected; ties: the most on them all, then the higher reward.")
     return ValueSearchResult(table, best, selection, keep, vi_figures)

@@ -111,9 +111,11 @@ def learn_summary(s: dict) -> str:
     lines += ["## V-functions (cumulative reward on the symbolic model)", "", sel["definition"], "",
               markdown_table(header, [row]), "", f"Selected: run {sel['run']}, iteration {sel['iteration']}.", ""]
     if sel.get("check_top"):
-        lines += [markdown_table(["run", "iteration", "reward", "starts reached on the model"],
+        lines += [markdown_table(["run", "iteration", "reward", "starts reached on the model"
+                                  + (" (on each judging model)" if "starts_reached_on_models" in sel["check_top"][0] else "")],
                                  [[c["run"], c["iteration"], f"{c['cumulative_reward']:.4g}",
-                                   c["starts_reached_on_model"]] for c in sel["check_top"]]), ""]
+                                   " / ".join(map(str, c.get("starts_reached_on_models", [c["starts_reached_on_model"]])))]
+                                  for c in sel["check_top"]]), ""]
     if s.get("physical_check"):
         lines += ["## Selected policy on the physical model", "", results_table(s["physical_check"], s["plant"], paper is not None),
                   ""]

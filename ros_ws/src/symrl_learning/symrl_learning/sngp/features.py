@@ -89,12 +89,13 @@ def _update(idx, raw, QT, Z, G, b, ok, yp, span_tol, max_sq, min_sq):
             z[i, :] = 0.0
         Z[idx[i]] = z[i]
         ok[idx[i]] = good
+    row = np.empty(Z.shape[0])
     for i in range(z.shape[0]):
         s = idx[i]
+        kernels.dot_rows(z[i], Z, row)
         for j in range(Z.shape[0]):
-            g = kernels.dot(z[i], Z[j])
-            G[s, j] = g
-            G[j, s] = g
+            G[s, j] = row[j]
+            G[j, s] = row[j]
         b[s] = kernels.dot(z[i], yp)
 
 

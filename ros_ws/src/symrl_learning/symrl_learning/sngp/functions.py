@@ -28,6 +28,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
+import numba
 import numpy as np
 
 from . import kernels
@@ -35,59 +36,108 @@ from . import kernels
 LIMIT = 1e100
 
 
-def _clip(v: np.ndarray) -> np.ndarray:
-    # In place: v is always a fresh array produced by the caller's operation.
-    np.minimum(v, LIMIT, out=v)
-    np.maximum(v, -LIMIT, out=v)
+# The operations that clip to [-LIMIT, LIMIT], compiled (numba, no fast-math): one pass over the rows
+# instead of numpy's three (operation, np.minimum, np.maximum) and their temporaries. Tree evaluation is a
+# third of a search's time, and most of a node's cost was those calls. Each computes what the numpy form
+# does, operation by operation (IEEE-exact elementwise), and clips as np.minimum / np.maximum do (a nan
+# passes), so the bits are the same.
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _limited(v):
+    if v > LIMIT:
+        return LIMIT
+    if v < -LIMIT:
+        return -LIMIT
     return v
 
 
+@numba.njit(cache=True, nogil=True)
 def _add(a, b):
-    return _clip(a + b)
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        out[i] = _limited(a[i] + b[i])
+    return out
 
 
+@numba.njit(cache=True, nogil=True)
 def _sub(a, b):
-    return _clip(a - b)
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        out[i] = _limited(a[i] - b[i])
+    return out
 
 
+@numba.njit(cache=True, nogil=True)
 def _mul(a, b):
-    return _clip(a * b)
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        out[i] = _limited(a[i] * b[i])
+    return out
 
 
+@numba.njit(cache=True, nogil=True)
 def _square(a):
-    return _clip(a * a)
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        out[i] = _limited(a[i] * a[i])
+    return out
 
 
+@numba.njit(cache=True, nogil=True)
 def _cube(a):
-    return _clip(a * a * a)
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        out[i] = _limited(a[i] * a[i] * a[i])
+    return out
 
 
+@numba.njit(cache=True, nogil=True)
 def _bent_identity(a):
     # (sqrt(x^2 + 1) - 1) / 2 + x; x^2 stays finite because |x| <= LIMIT.
-    return _clip((np.sqrt(a * a + 1.0) - 1.0) * 0.5 + a)
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        x = a[i]
+        out[i] = _limited((math.sqrt(x * x + 1.0) - 1.0) * 0.5 + x)
+    return out
 
 
-# sin and cos (and exp and log below) from kernels.py: the C library's on every machine (numpy's own SIMD
-# versions differ).
+# sin and cos from kernels.py, and exp and log below as there: the C library's on every machine (numpy's own
+# SIMD versions differ).
 _sin = kernels.sin
 _cos = kernels.cos
 
 
+@numba.njit(cache=True, nogil=True)
 def _sqrt(a):
     # Protected, as usual in genetic programming: sqrt(|a|), defined everywhere (and exact on a >= 0).
-    return np.sqrt(np.abs(a))
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        out[i] = math.sqrt(abs(a[i]))
+    return out
 
 
+@numba.njit(cache=True, nogil=True)
 def _log(a):
-    # Protected: log(|a|), log(0) = -inf clipped to -LIMIT; exact on a > 0.
-    return _clip(kernels.log(np.abs(a)))
+    # Protected: log(|a|), log(0) = -inf clipped to -LIMIT; exact on a > 0. The C library's log, as kernels.log.
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        v = abs(a[i])
+        out[i] = _limited(math.log(v) if v > 0.0 else (-math.inf if v == 0.0 else math.nan))
+    return out
 
 
 EXP_MAX = math.log(LIMIT)  # exp of anything above is clipped to LIMIT anyway: no overflow on the way
 
 
+@numba.njit(cache=True, nogil=True)
 def _exp(a):
-    return _clip(kernels.exp(np.minimum(a, EXP_MAX)))
+    # exp(min(a, EXP_MAX)), clipped; a nan passes, as through np.minimum. The C library's exp, as kernels.exp.
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        x = a[i]
+        out[i] = _limited(math.exp(EXP_MAX if x > EXP_MAX else x))
+    return out
 
 
 def _sign(a):

@@ -60,19 +60,72 @@ def dot(a, b):
 
 
 @numba.njit(cache=True, nogil=True)
+def _dot4(a, B, j, out):
+    """out[r] = dot(a, B[j + r]) for r in 0..3, each summed exactly as ``dot`` (the same lanes in the same
+    order): four rows at once only give the processor sixteen independent sums to overlap (1.6x on the
+    feature pool's rows of 1267)."""
+    n = a.shape[0]
+    m = n - n % 4
+    b0, b1, b2, b3 = B[j], B[j + 1], B[j + 2], B[j + 3]
+    s00 = s01 = s02 = s03 = 0.0
+    s10 = s11 = s12 = s13 = 0.0
+    s20 = s21 = s22 = s23 = 0.0
+    s30 = s31 = s32 = s33 = 0.0
+    for i in range(0, m, 4):
+        a0, a1, a2, a3 = a[i], a[i + 1], a[i + 2], a[i + 3]
+        s00 += a0 * b0[i]
+        s01 += a1 * b0[i + 1]
+        s02 += a2 * b0[i + 2]
+        s03 += a3 * b0[i + 3]
+        s10 += a0 * b1[i]
+        s11 += a1 * b1[i + 1]
+        s12 += a2 * b1[i + 2]
+        s13 += a3 * b1[i + 3]
+        s20 += a0 * b2[i]
+        s21 += a1 * b2[i + 1]
+        s22 += a2 * b2[i + 2]
+        s23 += a3 * b2[i + 3]
+        s30 += a0 * b3[i]
+        s31 += a1 * b3[i + 1]
+        s32 += a2 * b3[i + 2]
+        s33 += a3 * b3[i + 3]
+    for i in range(m, n):
+        s00 += a[i] * b0[i]
+        s10 += a[i] * b1[i]
+        s20 += a[i] * b2[i]
+        s30 += a[i] * b3[i]
+    out[0] = (s00 + s01) + (s02 + s03)
+    out[1] = (s10 + s11) + (s12 + s13)
+    out[2] = (s20 + s21) + (s22 + s23)
+    out[3] = (s30 + s31) + (s32 + s33)
+
+
+@numba.njit(cache=True, nogil=True)
+def dot_rows(a, B, out):
+    """out[j] = dot(a, B[j]) for every row j of B (B @ a), four rows at a time (``_dot4``)."""
+    p = B.shape[0]
+    q = p - p % 4
+    four = np.empty(4)
+    for j in range(0, q, 4):
+        _dot4(a, B, j, four)
+        for r in range(4):
+            out[j + r] = four[r]
+    for j in range(q, p):
+        out[j] = dot(a, B[j])
+
+
+@numba.njit(cache=True, nogil=True)
 def rows_dot_rows(A, B, out):
     """out[i, j] = dot(A[i], B[j]) (A @ B.T)."""
     for i in range(A.shape[0]):
-        for j in range(B.shape[0]):
-            out[i, j] = dot(A[i], B[j])
+        dot_rows(A[i], B, out[i])
 
 
 @numba.njit(cache=True, nogil=True)
 def rows_dot(A, x):
     """[dot(A[i], x) for each row i] (A @ x)."""
     out = np.empty(A.shape[0])
-    for i in range(A.shape[0]):
-        out[i] = dot(A[i], x)
+    dot_rows(x, A, out)
     return out
 
 

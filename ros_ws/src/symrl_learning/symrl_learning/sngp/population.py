@@ -25,6 +25,7 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from symrl_common.numbers import is_finite_number
@@ -73,6 +74,24 @@ class Layout:
                 f"{n_constants} constants, {n_transformed} transformed variables and {n_head} head nodes"
             )
         return cls(n_vars, n_constants, n_transformed, n_tail, n_head)
+
+
+@numba.njit(cache=True, nogil=True)
+def _transformed_output(c, XT):
+    """A transformed variable's output, clipped: c0 + c1 x1 + c2 x2 + ... summed left to right over the
+    nonzero coefficients (XT: the clipped input columns as rows). Compiled (as numpy it was a call and a
+    temporary per input); the same bits as that sum's numpy form."""
+    n = XT.shape[1]
+    out = np.full(n, c[0])
+    for j in range(1, c.shape[0]):
+        cj = c[j]
+        if cj != 0.0:
+            for r in range(n):
+                out[r] += cj * XT[j - 1, r]
+    for r in range(n):
+        v = out[r]
+        out[r] = LIMIT if v > LIMIT else (-LIMIT if v < -LIMIT else v)
+    return out
 
 
 class Population:
@@ -171,6 +190,7 @@ class Population:
         self.X = X.copy()  # our own: the cache must not change under a caller's in-place edit
         self.n = X.shape[0]
         self._cols = [np.clip(np.ascontiguousarray(X[:, j]), -LIMIT, LIMIT) for j in range(X.shape[1])]
+        self._XT = np.array(self._cols).reshape(len(self._cols), self.n)  # the columns as rows, for _transformed_output
         self.vals = [None] * self.layout.size
         self.dirty = [True] * self.layout.size
         for i in range(self.layout.n_vars):
@@ -189,14 +209,7 @@ class Population:
         if k == CONST:
             return np.full(self.n, min(max(self.cval[i], -LIMIT), LIMIT))
         if k == LTV:
-            c = self.cval[i]
-            out = np.full(self.n, c[0])
-            for j, cj in enumerate(c[1:]):
-                if cj != 0.0:
-                    out += cj * self._cols[j]
-            np.minimum(out, LIMIT, out=out)
-            np.maximum(out, -LIMIT, out=out)
-            return out
+            return _transformed_output(np.asarray(self.cval[i], dtype=np.float64), self._XT)
         return self._cols[i]
 
     def evaluate(self, i):
@@ -410,6 +423,7 @@ class Population:
         self.dirty = [True] * self.layout.size
         self.X = None
         self._cols = None
+        self._XT = None
 
     # ---------------------------------------------------------- structure
 
