@@ -97,8 +97,9 @@ def main(argv=None) -> int:
     print("\n## Seeds\n")
     print(markdown_table(["seed", "reached", "mean return", "ratio to reference", "samples", "learn [s]"], rows))
     scale = len(starts) / 100
-    print(f"\nreached: median {np.median(reached_all):g} of {len(starts)}, worst {min(reached_all)} "
-          f"(target {TARGET_REACHED * scale:g} of {len(starts)})")
+    enough = sum(n >= TARGET_REACHED * scale for n in reached_all)
+    print(f"\nreached: at least {TARGET_REACHED * scale:g} of {len(starts)} in {enough} of {len(reached_all)} seeds, "
+          f"median {np.median(reached_all):g}, worst {min(reached_all)} (target: in every seed)")
     print(f"return: median {np.median(ratios):.2f}x the reference, worst {max(ratios):.2f}x "
           f"(target <= {TARGET_RATIO}x)")
     print(f"data: {max(r[4] for r in rows)} samples (target <= {TARGET_SAMPLES})")

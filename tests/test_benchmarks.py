@@ -128,7 +128,7 @@ def test_bench_cartpole(ros_domain):
     ref = figure(out, rf"^reference \(sampling MPC on the true model, horizon 20, 129 plans a step, .*\): mean return "
                       rf"{NUMBER} over 200 steps, (\d+) of 4 starts", -1e4, 0.0)
     assert ref > -500  # it swings up (hanging for 10 s is about -1970)
-    figure(out, r"^reached: median (\d+) of 4, worst \d+ \(target 3.8 of 4\)", 0, 4)
+    figure(out, r"^reached: at least 3.8 of 4 in \d+ of 1 seeds, median (\d+), worst \d+ \(target: in every seed\)", 0, 4)
     figure(out, rf"^return: median {NUMBER}x the reference, worst {NUMBER}x \(target <= 1.25x\)", 0.1, 1e4)
     figure(out, r"^data: (\d+) samples \(target <= 1200\)", 1048, 1048)
 
