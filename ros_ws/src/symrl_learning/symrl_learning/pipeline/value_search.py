@@ -186,9 +186,9 @@ def reached_on_model(cfg: LearnConfig, policy, model) -> int:
 
 def check_top(cfg: LearnConfig, model, table, k: int, judges=None) -> tuple[int, list[tuple[int, list[int]]]]:
     """``selection.check_top``: of the k V-functions with the highest reward, the one whose policy reaches the
-    most selection starts (``reached_on_model``) on every model of ``judges`` (default: ``model`` alone), ties
-    to the most over them all, then to the higher reward; (its index in the table, [(index, [starts
-    reached on each judge])] of the k, best reward first).
+    most selection starts (``reached_on_model``) on the worst of the models ``judges`` (default: ``model``
+    alone), ties to the most over them all, then to the higher reward; (its index in the table, [(index,
+    [starts reached on each judge])] of the k, best reward first).
 
     The policy always plans on ``model``; the judges play the plant. The reward, a sum of squared errors over
     the selection horizon, hardly sees a policy that settles into a small limit cycle about the reference,
