@@ -20,6 +20,8 @@ time, and the ratio of SNGP's time-to-that-RMSE to the peer's time.
 
   python benchmarks/bench_sngp.py                       # paper settings: 30 runs x 30000 generations
   python benchmarks/bench_sngp.py --runs 4 --generations 3000 --jobs 2 --peers
+  python benchmarks/bench_sngp.py --problems arm --runs 10 --generations 90000 --jobs 2 --peers --peer-runs 5
+                                                        # time to Operon's 60 s median: runs long enough to get there
   python benchmarks/bench_sngp.py --nguyen [--seeds 3] [--jobs 2]
   python benchmarks/bench_sngp.py --preset tiny [--nguyen]   # a smoke run: the arm, 2 runs x 200 generations
                                                              # (--nguyen: N1 and N8, one seed)
