@@ -44,7 +44,7 @@ from symrl_learning.io.yamlfile import load_yaml_text
 from symrl_learning.pipeline.collect import collect, episode_samples
 from symrl_learning.pipeline.evaluation import evaluate_starts
 from symrl_learning.pipeline.learn import learn
-from symrl_learning.pipeline.value_search import greedy_policy
+from symrl_learning.pipeline.value_search import best_checked, greedy_policy
 from symrl_learning.report.tables import markdown_table
 from symrl_learning.sngp.model import SymbolicExpression
 from symrl_plants.specs import ARM, make_plant
@@ -148,13 +148,12 @@ def main(argv=None) -> int:
 
 
 def one_model_choice(cfg, learn_dir: Path, policy):
-    """The policy ``selection.check_top`` would have selected judging on the selected model alone (the first of
-    the most starts reached on it, as value_search.check_top ranks), from learn_dir's summary and V-functions;
-    None when that is the selected one."""
+    """The policy ``selection.check_top`` would have selected judging on the selected model alone (ranked as
+    value_search ranks), from learn_dir's summary and V-functions; None when that is the selected one."""
     summary = json.loads((learn_dir / "report" / "summary.json").read_text())
     checked = summary["selection"]["check_top"]
-    pick = max(range(len(checked)), key=lambda i: (checked[i]["starts_reached_on_model"], -i))
-    run, iteration = checked[pick]["run"], checked[pick]["iteration"]
+    pick = checked[best_checked([(i, [c["starts_reached_on_model"]]) for i, c in enumerate(checked)])]
+    run, iteration = pick["run"], pick["iteration"]
     if (run, iteration) == (summary["selection"]["run"], summary["selection"]["iteration"]):
         return None
     for line in (learn_dir / "value_functions.jsonl").read_text().splitlines():

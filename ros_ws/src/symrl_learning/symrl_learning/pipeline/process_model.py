@@ -4,7 +4,7 @@ free-run errors. No ROS."""
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -38,7 +38,7 @@ class ProcessFit:
     states: dict  # each output's run states (keep_states), else {}
     # selection.models of them, ``model`` first: the k-th of each output's k-th best run (what check_top
     # judges a V on: runs disagree where the data do not hold them)
-    judges: list = field(default_factory=list)
+    judges: list
 
 
 def fit_process_model(cfg: LearnConfig, train: NarxData, val: NarxData, executor, weights=None, start=None,

@@ -206,8 +206,13 @@ def check_top(cfg: LearnConfig, model, table, k: int, judges=None) -> tuple[int,
     for i in order[:k]:
         policy = greedy_policy(cfg, model, ValueFunction(SymbolicExpression.from_dict(table[i].value), inputs), reward)
         checked.append((i, [reached_on_model(cfg, policy, judge) for judge in judges]))
-    best = max(checked, key=lambda c: (min(c[1]), sum(c[1])))[0]  # max keeps the first of equals: the higher reward
-    return best, checked
+    return checked[best_checked(checked)][0], checked
+
+
+def best_checked(checked) -> int:
+    """Which of check_top's [(index, [starts reached on each judge])], best reward first, is selected: the most
+    starts on the worst judge, then on them all, then the first (the higher reward)."""
+    return max(range(len(checked)), key=lambda c: (min(checked[c][1]), sum(checked[c][1]), -c))
 
 
 @dataclass(frozen=True)

@@ -44,7 +44,7 @@ LIMIT = 1e100
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _limited(v):
+def limited(v):
     if v > LIMIT:
         return LIMIT
     if v < -LIMIT:
@@ -56,7 +56,7 @@ def _limited(v):
 def _add(a, b):
     out = np.empty(a.shape[0])
     for i in range(a.shape[0]):
-        out[i] = _limited(a[i] + b[i])
+        out[i] = limited(a[i] + b[i])
     return out
 
 
@@ -64,7 +64,7 @@ def _add(a, b):
 def _sub(a, b):
     out = np.empty(a.shape[0])
     for i in range(a.shape[0]):
-        out[i] = _limited(a[i] - b[i])
+        out[i] = limited(a[i] - b[i])
     return out
 
 
@@ -72,7 +72,7 @@ def _sub(a, b):
 def _mul(a, b):
     out = np.empty(a.shape[0])
     for i in range(a.shape[0]):
-        out[i] = _limited(a[i] * b[i])
+        out[i] = limited(a[i] * b[i])
     return out
 
 
@@ -80,7 +80,7 @@ def _mul(a, b):
 def _square(a):
     out = np.empty(a.shape[0])
     for i in range(a.shape[0]):
-        out[i] = _limited(a[i] * a[i])
+        out[i] = limited(a[i] * a[i])
     return out
 
 
@@ -88,7 +88,7 @@ def _square(a):
 def _cube(a):
     out = np.empty(a.shape[0])
     for i in range(a.shape[0]):
-        out[i] = _limited(a[i] * a[i] * a[i])
+        out[i] = limited(a[i] * a[i] * a[i])
     return out
 
 
@@ -98,7 +98,7 @@ def _bent_identity(a):
     out = np.empty(a.shape[0])
     for i in range(a.shape[0]):
         x = a[i]
-        out[i] = _limited((math.sqrt(x * x + 1.0) - 1.0) * 0.5 + x)
+        out[i] = limited((math.sqrt(x * x + 1.0) - 1.0) * 0.5 + x)
     return out
 
 
@@ -123,7 +123,7 @@ def _log(a):
     out = np.empty(a.shape[0])
     for i in range(a.shape[0]):
         v = abs(a[i])
-        out[i] = _limited(math.log(v) if v > 0.0 else (-math.inf if v == 0.0 else math.nan))
+        out[i] = limited(math.log(v) if v > 0.0 else (-math.inf if v == 0.0 else math.nan))
     return out
 
 
@@ -136,7 +136,7 @@ def _exp(a):
     out = np.empty(a.shape[0])
     for i in range(a.shape[0]):
         x = a[i]
-        out[i] = _limited(math.exp(EXP_MAX if x > EXP_MAX else x))
+        out[i] = limited(math.exp(EXP_MAX if x > EXP_MAX else x))
     return out
 
 

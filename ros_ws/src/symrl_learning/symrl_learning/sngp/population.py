@@ -31,7 +31,7 @@ import numpy as np
 from symrl_common.numbers import is_finite_number
 
 from .expression import Call, Const, Node, Var
-from .functions import LIMIT, Function, resolve_function_set
+from .functions import LIMIT, Function, limited, resolve_function_set
 
 IDENT, CONST, LTV, FUNC = 0, 1, 2, 3
 COEF_LIMIT = 1e40  # bound on constants and transformed-variable coefficients
@@ -89,8 +89,7 @@ def _transformed_output(c, XT):
             for r in range(n):
                 out[r] += cj * XT[j - 1, r]
     for r in range(n):
-        v = out[r]
-        out[r] = LIMIT if v > LIMIT else (-LIMIT if v < -LIMIT else v)
+        out[r] = limited(out[r])
     return out
 
 
@@ -189,8 +188,9 @@ class Population:
             raise ValueError(f"X must have shape (n, {self.layout.n_vars}), got {X.shape}")
         self.X = X.copy()  # our own: the cache must not change under a caller's in-place edit
         self.n = X.shape[0]
-        self._cols = [np.clip(np.ascontiguousarray(X[:, j]), -LIMIT, LIMIT) for j in range(X.shape[1])]
-        self._XT = np.array(self._cols).reshape(len(self._cols), self.n)  # the columns as rows, for _transformed_output
+        # The clipped input columns as the rows of one array (what _transformed_output reads), and as those rows.
+        self._XT = np.ascontiguousarray(np.clip(X.T, -LIMIT, LIMIT))
+        self._cols = list(self._XT)
         self.vals = [None] * self.layout.size
         self.dirty = [True] * self.layout.size
         for i in range(self.layout.n_vars):
